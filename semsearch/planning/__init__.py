@@ -1,0 +1,1 @@
+"""Planning: grid MDP, RTDP / LRTDP / value iteration, rewards and goal forming."""

@@ -1,0 +1,1 @@
+"""Semantic prior knowledge: co-occurrence, Lidstone smoothing, per-room-type Bayesian networks."""

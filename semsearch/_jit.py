@@ -32,7 +32,7 @@ def njit(fn: F | None = None, **options: Any) -> Any:
     def decorate(f: F) -> F:
         global _warned
         try:
-            return numba.njit(cache=True, **options)(f)  # type: ignore[no-any-return]
+            return numba.njit(cache=True, **options)(f)
         except RuntimeError as exc:
             if "cannot cache" not in str(exc):
                 raise
@@ -45,7 +45,7 @@ def njit(fn: F | None = None, **options: Any) -> Any:
                     RuntimeWarning,
                     stacklevel=3,
                 )
-            return numba.njit(cache=False, **options)(f)  # type: ignore[no-any-return]
+            return numba.njit(cache=False, **options)(f)
 
     if fn is not None:
         return decorate(fn)

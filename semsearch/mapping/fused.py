@@ -1,0 +1,264 @@
+"""The fused map E_t = (G_t, O_t, R_t): grid, objects and rooms, with an open file format.
+
+File format (``FusedMap.save``): one ``.npz`` archive (NumPy's zip of ``.npy`` arrays,
+readable without pickle) holding
+
+- ``grid``: (H, W) int8, -1 unknown, 0 free, 1 occupied (row grows with +y);
+- ``rooms``: (H, W) int32 room labels, 0 = no room;
+- ``meta``: UTF-8 JSON bytes (a uint8 array) with ``format`` ("semsearch.FusedMap"),
+  ``version`` (1), ``resolution`` [m/cell], ``origin`` [x, y, yaw], ``classes`` (the
+  vocabulary of the objects' class distributions), ``stamp`` [s] and ``objects`` (a list
+  of :meth:`MapObject.to_dict` records).
+
+JSON floats are written with Python's shortest round-trip repr, so a save/load round trip
+is exact.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from semsearch._io import atomic_write
+from semsearch._validation import check_finite_scalar, readonly
+from semsearch.mapping.grid import OccupancyGrid
+from semsearch.mapping.objects import MapObject
+
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "FusedMap"]
+
+FORMAT_NAME = "semsearch.FusedMap"
+FORMAT_VERSION = 1
+
+
+def _check_rooms(rooms: Any, shape: tuple[int, int]) -> NDArray[np.int32]:
+    if not isinstance(rooms, np.ndarray):
+        raise TypeError(f"rooms must be a numpy array, got {type(rooms).__name__}")
+    if rooms.shape != shape:
+        raise ValueError(f"rooms must have the grid's shape {shape}, got {rooms.shape}")
+    if not np.issubdtype(rooms.dtype, np.integer):
+        raise TypeError(f"rooms must have an integer dtype, got {rooms.dtype}")
+    if rooms.size and int(rooms.min()) < 0:
+        raise ValueError(f"rooms labels must be >= 0 (0 = no room), got minimum {int(rooms.min())}")
+    if rooms.size and int(rooms.max()) > np.iinfo(np.int32).max:
+        raise ValueError(f"rooms labels must fit int32, got maximum {int(rooms.max())}")
+    return rooms if rooms.dtype == np.int32 else rooms.astype(np.int32)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class FusedMap:
+    """Grid, objects and rooms of one instant: the paper's fused map E_t.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The geometric map G_t.
+    classes : sequence of str
+        The vocabulary the objects' ``class_probs`` are over.
+    objects : sequence of MapObject
+        The object map O_t; ids must be unique and every ``class_probs`` must have
+        ``len(classes)`` entries.
+    rooms : (H, W) ndarray of int, optional
+        Room labels R_t (0 = no room); zeros when omitted.
+    stamp : float
+        Time of the map [s].
+
+    Notes
+    -----
+    Qian, Fu, Xiao, Section "Map Fusion". A plain data type: :meth:`fuse` builds one and
+    gives each object the room of its cell (the nearest room cell's when its own cell has
+    none, METHOD.md section 4); :meth:`save` and :meth:`load` keep it between missions.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semsearch.mapping import FusedMap, MapObject, OccupancyGrid
+    >>> grid = OccupancyGrid(data=np.zeros((4, 4), np.int8), resolution=0.5)
+    >>> rooms = np.zeros((4, 4), np.int32); rooms[:, 2:] = 7
+    >>> cup = MapObject(id=0, mean=[1.6, 0.2], cov=np.eye(2) * 0.01, class_probs=[1.0, 0.0])
+    >>> fused = FusedMap.fuse(grid, [cup], rooms, classes=("cup", "tv"), stamp=3.0)
+    >>> fused.objects[0].room_id, fused.objects_in_room(7)[0].id
+    (7, 0)
+    """
+
+    grid: OccupancyGrid
+    classes: tuple[str, ...]
+    objects: tuple[MapObject, ...] = ()
+    rooms: NDArray[np.int32] = field(default=None)  # type: ignore[assignment]
+    stamp: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.grid, OccupancyGrid):
+            raise TypeError(f"grid must be an OccupancyGrid, got {type(self.grid).__name__}")
+        if isinstance(self.classes, str) or not isinstance(self.classes, Iterable):
+            raise TypeError(f"classes must be a sequence of str, got {self.classes!r}")
+        classes = tuple(self.classes)
+        bad = [c for c in classes if not isinstance(c, str) or not c]
+        if bad or not classes:
+            raise ValueError(f"classes must be non-empty strings, got {list(classes)!r}")
+        if len(set(classes)) != len(classes):
+            raise ValueError(f"classes must be unique, got {list(classes)!r}")
+        objects = tuple(self.objects)
+        ids = []
+        for i, obj in enumerate(objects):
+            if not isinstance(obj, MapObject):
+                raise TypeError(f"objects[{i}] must be a MapObject, got {type(obj).__name__}")
+            if obj.class_probs.shape != (len(classes),):
+                raise ValueError(
+                    f"objects[{i}].class_probs must have len(classes) = {len(classes)} entries, "
+                    f"got {obj.class_probs.shape[0]}"
+                )
+            ids.append(obj.id)
+        if len(set(ids)) != len(ids):
+            dup = sorted({i for i in ids if ids.count(i) > 1})
+            raise ValueError(f"objects must have unique ids, got duplicates {dup}")
+        rooms = self.rooms
+        if rooms is None:
+            rooms = np.zeros(self.grid.shape, np.int32)
+        rooms = _check_rooms(rooms, self.grid.shape)
+        object.__setattr__(self, "classes", classes)
+        object.__setattr__(self, "objects", objects)
+        object.__setattr__(self, "rooms", readonly(rooms))
+        object.__setattr__(self, "stamp", check_finite_scalar("stamp", self.stamp))
+
+    # -- construction ----------------------------------------------------------------------
+    @classmethod
+    def fuse(
+        cls,
+        grid: OccupancyGrid,
+        objects: Iterable[MapObject],
+        rooms: NDArray[Any] | None,
+        *,
+        classes: Sequence[str],
+        stamp: float = 0.0,
+    ) -> FusedMap:
+        """A fused map whose objects carry the room of their mean's cell.
+
+        An object whose cell has no room (a wall, unknown space, or off the grid) gets
+        the room of the nearest room cell; every object gets 0 when there are no rooms.
+        """
+        objs = tuple(objects)
+        if rooms is None:
+            rooms = np.zeros(grid.shape, np.int32)
+        rooms = _check_rooms(rooms, grid.shape)
+        if objs and rooms.any():
+            from semsearch.mapping.rooms import room_at
+
+            rc = grid.world_to_cell(np.array([o.mean for o in objs]))
+            h, w = grid.shape
+            rc = np.column_stack((np.clip(rc[:, 0], 0, h - 1), np.clip(rc[:, 1], 0, w - 1)))
+            ids = room_at(rooms, rc)
+            objs = tuple(o.with_room(int(r)) for o, r in zip(objs, ids))
+        elif objs:
+            objs = tuple(o.with_room(0) for o in objs)
+        return cls(grid=grid, classes=tuple(classes), objects=objs, rooms=rooms, stamp=stamp)
+
+    # -- queries ---------------------------------------------------------------------------
+    @property
+    def object_rooms(self) -> dict[int, int]:
+        """Room id of every object, by object id."""
+        return {o.id: o.room_id for o in self.objects}
+
+    def room_ids(self) -> NDArray[np.int32]:
+        """The room labels present, ascending, without 0."""
+        ids = np.unique(self.rooms)
+        return ids[ids > 0].astype(np.int32)
+
+    def objects_in_room(self, room_id: int) -> tuple[MapObject, ...]:
+        """The objects whose ``room_id`` is ``room_id``."""
+        return tuple(o for o in self.objects if o.room_id == room_id)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, FusedMap):
+            return NotImplemented
+        return (
+            self.classes == other.classes
+            and self.stamp == other.stamp
+            and self.grid.resolution == other.grid.resolution
+            and self.grid.origin == other.grid.origin
+            and np.array_equal(self.grid.data, other.grid.data)
+            and np.array_equal(self.rooms, other.rooms)
+            and self.objects == other.objects
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    # -- files -----------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the map to ``path`` (an ``.npz`` archive, module docstring), atomically."""
+        meta = {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "resolution": self.grid.resolution,
+            "origin": list(self.grid.origin),
+            "classes": list(self.classes),
+            "stamp": self.stamp,
+            "objects": [o.to_dict() for o in self.objects],
+        }
+        blob = np.frombuffer(json.dumps(meta, allow_nan=False).encode("utf-8"), dtype=np.uint8)
+        buf = io.BytesIO()
+        np.savez_compressed(
+            buf, grid=np.asarray(self.grid.data), rooms=np.asarray(self.rooms), meta=blob
+        )
+        with atomic_write(path, "wb") as fh:
+            fh.write(buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> FusedMap:
+        """Read a map written by :meth:`save` (never unpickles).
+
+        Raises
+        ------
+        ValueError
+            If the file is missing, not such an archive, of another format or version,
+            or holds inconsistent fields.
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise ValueError(f"path not found: {str(p)!r}")
+        try:
+            with np.load(p, allow_pickle=False) as archive:
+                keys = set(archive.files)
+                missing = sorted({"grid", "rooms", "meta"} - keys)
+                if missing:
+                    raise ValueError(f"{str(p)!r} is not a FusedMap file: it lacks {missing}")
+                grid_data = archive["grid"]
+                rooms = archive["rooms"]
+                meta_bytes = archive["meta"].tobytes()
+        except (OSError, EOFError, ValueError) as exc:  # not a zip, truncated, pickled arrays
+            if "is not a FusedMap file" in str(exc):
+                raise
+            raise ValueError(f"{str(p)!r} is not a readable .npz FusedMap file: {exc}") from exc
+        try:
+            meta = json.loads(meta_bytes.decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{str(p)!r} has a corrupt meta record: {exc}") from exc
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+            got = meta.get("format") if isinstance(meta, dict) else meta
+            raise ValueError(f"{str(p)!r} is not a FusedMap file: format is {got!r}")
+        if meta.get("version") != FORMAT_VERSION:
+            raise ValueError(
+                f"{str(p)!r} has FusedMap format version {meta.get('version')!r}; "
+                f"this semsearch reads version {FORMAT_VERSION}"
+            )
+        need = ("resolution", "origin", "classes", "stamp", "objects")
+        lacking = [k for k in need if k not in meta]
+        if lacking:
+            raise ValueError(f"{str(p)!r} meta record lacks {lacking}")
+        origin = meta["origin"]
+        if not isinstance(origin, list) or len(origin) != 3:
+            raise ValueError(f"{str(p)!r} meta record has origin {origin!r}, expected [x, y, yaw]")
+        grid = OccupancyGrid(
+            data=grid_data, resolution=meta["resolution"], origin=(origin[0], origin[1], origin[2])
+        )
+        objects = tuple(MapObject.from_dict(d) for d in meta["objects"])
+        return cls(
+            grid=grid, classes=tuple(meta["classes"]), objects=objects, rooms=rooms, stamp=meta["stamp"]
+        )

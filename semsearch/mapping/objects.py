@@ -1,0 +1,862 @@
+"""Object-level semantic SLAM: object position beliefs, data association and the object map.
+
+Qian, Fu, Xiao, Section "Semantic SLAM". Each map object holds a Gaussian belief over its
+position in the world frame, N(mu, Sigma), and a class distribution p(c). A range-bearing
+detection z = h(m, x) + delta, delta ~ N(0, Sigma_delta), from a robot whose pose belief is
+N(mu_p, Sigma_p) updates both (:func:`update_object_position` and
+:meth:`~semsearch.mapping.detector.DirichletDetectorModel.update`), with
+
+    h(m, x) = ( |m - x_xy| , atan2(m_y - y, m_x - x) - yaw ),
+
+x, y [m] in the world frame and yaw counter-clockwise from +x [rad]. The detections of one
+frame are associated with the map objects jointly (:func:`associate`); unassigned
+detections start new objects (:func:`init_object_position`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import linear_sum_assignment
+from scipy.stats import chi2
+
+from semsearch._validation import (
+    _short,
+    as_float_array,
+    check_covariance,
+    check_finite_scalar,
+    check_probability,
+    readonly,
+)
+from semsearch.mapping.detector import DirichletDetectorModel
+from semsearch.types import Detection
+
+__all__ = [
+    "DEFAULT_GATE_PROBABILITY",
+    "DEFAULT_MIN_CLASS_OVERLAP",
+    "MIN_RANGE",
+    "MapObject",
+    "ObjectMap",
+    "ObjectMapUpdate",
+    "associate",
+    "init_object_position",
+    "update_object_position",
+]
+
+MIN_RANGE: float = 1e-3
+"""Smallest measured or predicted range accepted [m]; below it the bearing is undefined."""
+
+DEFAULT_GATE_PROBABILITY: float = 0.99
+"""Probability mass of the chi-square (2 dof) validation gate of data association."""
+
+DEFAULT_MIN_CLASS_OVERLAP: float = 0.05
+"""Smallest class overlap sum_c q(c) p(c) for a detection to match an object (see associate)."""
+
+_F = NDArray[np.float64]
+
+
+# --------------------------------------------------------------------------- kernels (numpy)
+
+
+def _wrap_angle(a: Any) -> Any:
+    """Angles wrapped to (-pi, pi] [rad]."""
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+def _predict(mean: _F, pose_mean: _F) -> tuple[_F, _F, _F]:
+    """Predicted measurement h(m, x) and the Jacobians K1 = dh/dm (2, 2), K2 = dh/dx (2, 3)."""
+    dx = mean[0] - pose_mean[0]
+    dy = mean[1] - pose_mean[1]
+    q = dx * dx + dy * dy
+    r = math.sqrt(q)
+    pred = np.array([r, math.atan2(dy, dx) - pose_mean[2]])
+    k1 = np.array([[dx / r, dy / r], [-dy / q, dx / q]])
+    k2 = np.array([[-dx / r, -dy / r, 0.0], [dy / q, -dx / q, -1.0]])
+    return pred, k1, k2
+
+
+def _update(mean: _F, cov: _F, pose_mean: _F, pose_cov: _F, z: _F, meas_cov: _F) -> tuple[_F, _F]:
+    """EKF update with the pose uncertainty folded into the measurement noise (no checks)."""
+    pred, k1, k2 = _predict(mean, pose_mean)
+    noise = meas_cov + k2 @ pose_cov @ k2.T  # Sd + K2 Sp K2'
+    s = k1 @ cov @ k1.T + noise
+    s = 0.5 * (s + s.T)
+    dz = z - pred
+    dz[1] = _wrap_angle(dz[1])
+    gain = np.linalg.solve(s, k1 @ cov).T  # Sigma K1' S^-1 (S and Sigma symmetric)
+    new_mean = mean + gain @ dz
+    a = np.eye(2) - gain @ k1
+    new_cov = a @ cov @ a.T + gain @ noise @ gain.T  # Joseph form: PD by construction
+    return new_mean, 0.5 * (new_cov + new_cov.T)
+
+
+def _init(pose_mean: _F, pose_cov: _F, z: _F, meas_cov: _F) -> tuple[_F, _F]:
+    """Inverse of h at one detection and its linearised covariance (no checks)."""
+    r, b = z
+    phi = pose_mean[2] + b
+    c, s = math.cos(phi), math.sin(phi)
+    mean = np.array([pose_mean[0] + r * c, pose_mean[1] + r * s])
+    j_z = np.array([[c, -r * s], [s, r * c]])
+    j_x = np.array([[1.0, 0.0, -r * s], [0.0, 1.0, r * c]])
+    cov = j_z @ meas_cov @ j_z.T + j_x @ pose_cov @ j_x.T
+    return mean, 0.5 * (cov + cov.T)
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _check_int(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an int, got {_short(value)} ({type(value).__name__})")
+    if int(value) < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {int(value)!r}")
+    return int(value)
+
+
+def _check_pose(pose_mean: Any, pose_cov: Any) -> tuple[_F, _F]:
+    return (
+        as_float_array("pose_mean", pose_mean, (3,)),
+        check_covariance("pose_cov", pose_cov, 3, allow_singular=True),
+    )
+
+
+def _check_z(z: Any) -> _F:
+    zz = as_float_array("z", z, (2,))
+    if zz[0] < MIN_RANGE:
+        raise ValueError(f"z[0] (range) must be >= MIN_RANGE = {MIN_RANGE} [m], got {zz[0]!r}")
+    return zz.copy()
+
+
+def _check_separation(mean: _F, pose_mean: _F) -> None:
+    dist = float(np.hypot(mean[0] - pose_mean[0], mean[1] - pose_mean[1]))
+    if dist < MIN_RANGE:
+        raise ValueError(
+            f"mean must be >= MIN_RANGE = {MIN_RANGE} [m] from the robot at pose_mean[:2] = "
+            f"{pose_mean[:2].tolist()} (bearing undefined), got mean {mean.tolist()} at "
+            f"distance {dist!r}"
+        )
+
+
+# --------------------------------------------------------------------------- public functions
+
+
+def update_object_position(
+    mean: ArrayLike,
+    cov: ArrayLike,
+    pose_mean: ArrayLike,
+    pose_cov: ArrayLike,
+    z: ArrayLike,
+    meas_cov: ArrayLike,
+) -> tuple[_F, _F]:
+    """Update an object's position belief with one range-bearing detection.
+
+    Parameters
+    ----------
+    mean : (2,) array_like
+        Prior mean mu_{t-1} of the object position, world frame [m].
+    cov : (2, 2) array_like
+        Prior covariance Sigma_{t-1} [m^2], symmetric positive definite.
+    pose_mean : (3,) array_like
+        Robot pose mean (x [m], y [m], yaw [rad]).
+    pose_cov : (3, 3) array_like
+        Robot pose covariance Sigma_p, symmetric positive semi-definite (it may be
+        singular, e.g. zero yaw variance).
+    z : (2,) array_like
+        Measurement (range [m], bearing [rad]); range >= :data:`MIN_RANGE`.
+    meas_cov : (2, 2) array_like
+        Measurement noise covariance Sigma_delta [m^2, rad^2], positive definite.
+
+    Returns
+    -------
+    mean : (2,) ndarray of float64
+        Posterior mean mu_t [m].
+    cov : (2, 2) ndarray of float64
+        Posterior covariance Sigma_t [m^2], symmetric positive definite, never larger
+        than the prior in any direction.
+
+    Raises
+    ------
+    ValueError
+        On bad shapes, non-finite values, covariances that are not (semi-)definite, a
+        range below :data:`MIN_RANGE` or a prior mean within :data:`MIN_RANGE` of the
+        robot.
+
+    Notes
+    -----
+    Qian, Fu, Xiao, eq. "filter" and the closed form after it. By the Woodbury identity
+    the printed form equals an EKF update with the pose uncertainty folded into the
+    measurement noise, S = Sigma_delta + K2 Sigma_p K2' + K1 Sigma K1', which needs no
+    inverse of Sigma_p. It is computed as gain = Sigma K1' S^-1 (a linear solve),
+    mu_t = mu_{t-1} + gain dz with the bearing residual of dz = z - h(mu_{t-1}, mu_p)
+    wrapped to (-pi, pi], and the Joseph form
+    Sigma_t = (I - gain K1) Sigma (I - gain K1)' + gain (Sigma_delta + K2 Sigma_p K2') gain',
+    symmetrised, which stays positive definite in floating point.
+
+    Examples
+    --------
+    >>> mean, cov = update_object_position([2.0, 0.0], np.diag([0.01, 0.01]),
+    ...                                    [0.0, 0.0, 0.0], np.zeros((3, 3)),
+    ...                                    [2.1, 0.0], np.diag([0.01, 0.0025]))
+    >>> mean.round(6).tolist(), np.diag(cov).round(6).tolist()
+    ([2.05, 0.0], [0.005, 0.005])
+    """
+    mu = as_float_array("mean", mean, (2,))
+    sigma = check_covariance("cov", cov, 2, allow_singular=False)
+    pm, pc = _check_pose(pose_mean, pose_cov)
+    zz = _check_z(z)
+    sd = check_covariance("meas_cov", meas_cov, 2, allow_singular=False)
+    _check_separation(mu, pm)
+    return _update(mu, sigma, pm, pc, zz, sd)
+
+
+def init_object_position(
+    pose_mean: ArrayLike, pose_cov: ArrayLike, z: ArrayLike, meas_cov: ArrayLike
+) -> tuple[_F, _F]:
+    """Position belief of a new object from its first range-bearing detection.
+
+    Parameters
+    ----------
+    pose_mean : (3,) array_like
+        Robot pose mean (x [m], y [m], yaw [rad]).
+    pose_cov : (3, 3) array_like
+        Robot pose covariance [m^2, rad^2], positive semi-definite (may be singular).
+    z : (2,) array_like
+        Measurement (range [m], bearing [rad]); range >= :data:`MIN_RANGE`.
+    meas_cov : (2, 2) array_like
+        Measurement noise covariance [m^2, rad^2], positive definite.
+
+    Returns
+    -------
+    mean : (2,) ndarray of float64
+        g(x, z) = x_xy + range (cos(yaw + bearing), sin(yaw + bearing)) [m].
+    cov : (2, 2) ndarray of float64
+        J_z Sigma_delta J_z' + J_x Sigma_p J_x' [m^2] (J_z, J_x the Jacobians of g),
+        symmetric positive definite.
+
+    Raises
+    ------
+    ValueError
+        On bad shapes, non-finite values, bad covariances or a range below
+        :data:`MIN_RANGE`.
+
+    Notes
+    -----
+    METHOD.md section 2: the paper does not say how an object is initialised; this
+    inverts h at the first detection and propagates both uncertainties linearly.
+
+    Examples
+    --------
+    >>> mean, cov = init_object_position([0.0, 0.0, np.pi / 2], np.zeros((3, 3)),
+    ...                                  [2.0, 0.0], np.diag([0.01, 0.0025]))
+    >>> mean.round(6).tolist(), np.diag(cov).round(6).tolist()
+    ([0.0, 2.0], [0.01, 0.01])
+    """
+    pm, pc = _check_pose(pose_mean, pose_cov)
+    zz = _check_z(z)
+    sd = check_covariance("meas_cov", meas_cov, 2, allow_singular=False)
+    return _init(pm, pc, zz, sd)
+
+
+# --------------------------------------------------------------------------- data types
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class MapObject:
+    """One object of the object map: <mu, Sigma, p, r> of the paper, plus bookkeeping.
+
+    Parameters
+    ----------
+    id : int
+        Identifier, >= 0, unique within an :class:`ObjectMap`.
+    mean : (2,) array_like
+        Position mean in the world frame [m].
+    cov : (2, 2) array_like
+        Position covariance [m^2], symmetric positive definite.
+    class_probs : (C,) array_like
+        Class distribution over the map's vocabulary, >= 0 and summing to one (within
+        1e-6; stored renormalised).
+    room_id : int
+        Room of the object, 0 = no room yet.
+    n_observations : int
+        Number of detections fused into the object, >= 0.
+    last_seen : float
+        Time of the last detection [s].
+
+    Notes
+    -----
+    Arrays are stored as read-only copies. Two MapObjects compare equal when all fields
+    are equal. Qian, Fu, Xiao, Section "Map Fusion".
+
+    Examples
+    --------
+    >>> o = MapObject(id=3, mean=[1.0, 2.0], cov=np.eye(2) * 0.01, class_probs=[0.2, 0.8])
+    >>> o.most_likely_class, o.room_id
+    (1, 0)
+    >>> MapObject.from_dict(o.to_dict()) == o
+    True
+    """
+
+    id: int
+    mean: _F
+    cov: _F
+    class_probs: _F
+    room_id: int = 0
+    n_observations: int = 1
+    last_seen: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "id", _check_int("id", self.id, 0))
+        mean = as_float_array("mean", self.mean, (2,))
+        cov = check_covariance("cov", self.cov, 2, allow_singular=False)
+        probs = as_float_array("class_probs", self.class_probs, (None,))
+        if probs.size == 0:
+            raise ValueError("class_probs must not be empty, got shape (0,)")
+        if np.any(probs < 0.0) or abs(float(probs.sum()) - 1.0) > 1e-6:
+            raise ValueError(f"class_probs must be >= 0 and sum to 1, got {_short(probs.tolist())}")
+        object.__setattr__(self, "mean", readonly(mean.copy()))
+        object.__setattr__(self, "cov", readonly(cov))
+        # Renormalise only what is off by more than rounding, so that a save/load round
+        # trip (which hands back the stored values) is exact.
+        total = float(probs.sum())
+        if abs(total - 1.0) > 1e-12:
+            probs = probs / total
+        object.__setattr__(self, "class_probs", readonly(probs.copy()))
+        object.__setattr__(self, "room_id", _check_int("room_id", self.room_id, 0))
+        object.__setattr__(
+            self, "n_observations", _check_int("n_observations", self.n_observations, 0)
+        )
+        object.__setattr__(self, "last_seen", check_finite_scalar("last_seen", self.last_seen))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, MapObject):
+            return NotImplemented
+        return (
+            self.id == other.id
+            and self.room_id == other.room_id
+            and self.n_observations == other.n_observations
+            and self.last_seen == other.last_seen
+            and np.array_equal(self.mean, other.mean)
+            and np.array_equal(self.cov, other.cov)
+            and np.array_equal(self.class_probs, other.class_probs)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @property
+    def most_likely_class(self) -> int:
+        """Index of the most probable class."""
+        return int(np.argmax(self.class_probs))
+
+    def with_room(self, room_id: int) -> MapObject:
+        """A copy with ``room_id`` replaced (0 = no room)."""
+        return replace(self, room_id=room_id)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON types: ints, floats and nested lists."""
+        return {
+            "id": self.id,
+            "mean": self.mean.tolist(),
+            "cov": self.cov.tolist(),
+            "class_probs": self.class_probs.tolist(),
+            "room_id": self.room_id,
+            "n_observations": self.n_observations,
+            "last_seen": self.last_seen,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> MapObject:
+        """Inverse of :meth:`to_dict`; ``room_id``, ``n_observations``, ``last_seen`` optional.
+
+        Raises
+        ------
+        ValueError
+            If a required key is missing or an unknown key is present.
+        """
+        if not isinstance(data, Mapping):
+            raise TypeError(f"data must be a mapping, got {_short(data)}")
+        required = {"id", "mean", "cov", "class_probs"}
+        known = required | {"room_id", "n_observations", "last_seen"}
+        missing = sorted(required - set(data))
+        if missing:
+            raise ValueError(f"data is missing key(s) {missing}, got keys {sorted(data)}")
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(
+                f"data has unknown key(s) {unknown}, expected a subset of {sorted(known)}"
+            )
+        return cls(**{str(k): v for k, v in data.items()})
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ObjectMapUpdate:
+    """What one frame did to an :class:`ObjectMap`.
+
+    Parameters
+    ----------
+    created : tuple of int
+        Ids of the objects created by this frame, in detection order.
+    updated : tuple of int
+        Ids of the existing objects updated by this frame, in detection order.
+    assignment : tuple of int
+        ``assignment[i]`` is the id of the object detection i was fused into (created or
+        updated); one entry per detection.
+    """
+
+    created: tuple[int, ...]
+    updated: tuple[int, ...]
+    assignment: tuple[int, ...]
+
+
+# --------------------------------------------------------------------------- association
+
+
+def _check_detections(detections: Any, n_classes: int) -> list[Detection]:
+    if isinstance(detections, Detection) or not isinstance(detections, Sequence):
+        raise TypeError(f"detections must be a sequence of Detection, got {_short(detections)}")
+    out = []
+    for i, d in enumerate(detections):
+        if not isinstance(d, Detection):
+            raise TypeError(f"detections[{i}] must be a Detection, got {_short(d)}")
+        if not (math.isfinite(d.range) and math.isfinite(d.bearing)):
+            raise ValueError(
+                f"detections[{i}] must be finite, got range={d.range!r}, bearing={d.bearing!r}"
+            )
+        if d.range < MIN_RANGE:
+            raise ValueError(
+                f"detections[{i}].range must be >= MIN_RANGE = {MIN_RANGE} [m], got {d.range!r}"
+            )
+        if d.confidences.shape != (n_classes,):
+            raise ValueError(
+                f"detections[{i}].confidences must have length {n_classes} (the map's "
+                f"vocabulary), got length {d.confidences.shape[0]}"
+            )
+        if not (np.all(np.isfinite(d.confidences)) and np.all(np.isfinite(d.meas_cov))):
+            raise ValueError(
+                f"detections[{i}] must be finite, got confidences={d.confidences.tolist()}, "
+                f"meas_cov={d.meas_cov.tolist()}"
+            )
+        out.append(d)
+    return out
+
+
+def _gate(gate_probability: float) -> float:
+    p = check_probability("gate_probability", gate_probability, open_low=True, open_high=True)
+    return float(chi2.ppf(p, df=2))
+
+
+def _associate(
+    dets: Sequence[Detection],
+    objects: Sequence[MapObject],
+    pose_mean: _F,
+    pose_cov: _F,
+    model: DirichletDetectorModel,
+    gate: float,
+    min_class_overlap: float,
+) -> NDArray[np.intp]:
+    """Object index per detection (-1 = none), validated inputs."""
+    n_det, n_obj = len(dets), len(objects)
+    out = np.full(n_det, -1, dtype=np.intp)
+    if n_det == 0 or n_obj == 0:
+        return out
+    means = np.array([o.mean for o in objects])
+    covs = np.array([o.cov for o in objects])
+    probs = np.array([o.class_probs for o in objects])
+    d = means - pose_mean[:2]
+    q = np.einsum("oi,oi->o", d, d)
+    valid = q >= MIN_RANGE**2
+    q = np.where(valid, q, 1.0)
+    r = np.sqrt(q)
+    dx, dy = d[:, 0], d[:, 1]
+    k1 = np.stack([np.stack([dx / r, dy / r], -1), np.stack([-dy / q, dx / q], -1)], -2)
+    zero = np.zeros(n_obj)
+    k2 = np.stack(
+        [np.stack([-dx / r, -dy / r, zero], -1), np.stack([dy / q, -dx / q, zero - 1.0], -1)], -2
+    )
+    s0 = k1 @ covs @ np.swapaxes(k1, -1, -2) + k2 @ pose_cov @ np.swapaxes(k2, -1, -2)
+    pred = np.stack([r, np.arctan2(dy, dx) - pose_mean[2]], -1)  # (O, 2)
+    z = np.array([[det.range, det.bearing] for det in dets])  # (D, 2)
+    sd = np.array([det.meas_cov for det in dets])  # (D, 2, 2)
+    s = s0[None] + sd[:, None]  # (D, O, 2, 2)
+    dz = z[:, None, :] - pred[None]  # (D, O, 2)
+    dz[..., 1] = _wrap_angle(dz[..., 1])
+    a, b, c = s[..., 0, 0], 0.5 * (s[..., 0, 1] + s[..., 1, 0]), s[..., 1, 1]
+    det_s = a * c - b * b
+    d2 = (c * dz[..., 0] ** 2 - 2.0 * b * dz[..., 0] * dz[..., 1] + a * dz[..., 1] ** 2) / det_s
+    uniform = np.full(model.n_classes, 1.0 / model.n_classes)
+    q_det = np.array([model.update(uniform, det.confidences) for det in dets])  # (D, C)
+    overlap = q_det @ probs.T  # (D, O)
+    feasible = valid[None] & (det_s > 0.0) & (d2 <= gate) & (overlap >= min_class_overlap)
+    if not np.any(feasible):
+        return out
+    big = gate * (min(n_det, n_obj) + 1) + 1.0
+    cost = np.where(feasible, d2, big)
+    rows, cols = linear_sum_assignment(cost)
+    keep = feasible[rows, cols]
+    out[rows[keep]] = cols[keep]
+    return out
+
+
+def associate(
+    detections: Sequence[Detection],
+    objects: Sequence[MapObject],
+    pose_mean: ArrayLike,
+    pose_cov: ArrayLike,
+    *,
+    detector_model: DirichletDetectorModel,
+    gate_probability: float = DEFAULT_GATE_PROBABILITY,
+    min_class_overlap: float = DEFAULT_MIN_CLASS_OVERLAP,
+) -> NDArray[np.intp]:
+    """Assign the detections of one frame to map objects jointly.
+
+    Parameters
+    ----------
+    detections : sequence of Detection
+        The frame's detections (range >= :data:`MIN_RANGE`, confidences of length C).
+    objects : sequence of MapObject
+        Candidate objects, with class_probs of length C.
+    pose_mean : (3,) array_like
+        Robot pose mean (x [m], y [m], yaw [rad]).
+    pose_cov : (3, 3) array_like
+        Robot pose covariance, positive semi-definite.
+    detector_model : DirichletDetectorModel
+        Detector model over the same C classes.
+    gate_probability : float
+        Probability mass of the chi-square (2 dof) validation gate, in (0, 1).
+    min_class_overlap : float
+        Smallest class overlap for a pair to be compatible, in [0, 1]; 0 disables the
+        class gate.
+
+    Returns
+    -------
+    (D,) ndarray of intp
+        Index into ``objects`` per detection, -1 where the detection starts a new object.
+
+    Notes
+    -----
+    A pair (detection i, object j) is feasible when
+
+    * its squared Mahalanobis distance d2 = dz' S^-1 dz of the predicted measurement,
+      with S = K1 Sigma_j K1' + K2 Sigma_p K2' + Sigma_delta,i (object, pose and
+      measurement uncertainty; bearing residual wrapped), is at most the chi-square
+      quantile of 2 dof at ``gate_probability`` (9.21 for 0.99);
+    * the class overlap sum_c q_i(c) p_j(c) is at least ``min_class_overlap``, where q_i
+      is the detector model's posterior from a uniform prior and detection i alone, and
+      p_j the object's class distribution: the probability that both name the same class
+      if they were independent. With an uninformative detector model q_i is near uniform
+      and the class gate seldom triggers; with a sharp one it keeps confidently different
+      classes apart;
+    * the object is at least :data:`MIN_RANGE` from the robot.
+
+    The feasible pairs are then assigned jointly by ``scipy.optimize.linear_sum_assignment``
+    on costs d2, infeasible pairs priced so high that the solution has the most feasible
+    pairs possible and, among those, the least total d2. METHOD.md section 2 (the paper
+    defers association to the authors' earlier work).
+
+    Examples
+    --------
+    >>> model = DirichletDetectorModel.symmetric(2)
+    >>> objs = [MapObject(id=0, mean=[2.0, 0.0], cov=np.eye(2) * 0.01, class_probs=[0.5, 0.5])]
+    >>> near = Detection(range=2.05, bearing=0.0, meas_cov=np.diag([0.01, 0.001]),
+    ...                  confidences=[0.5, 0.5])
+    >>> far = Detection(range=5.0, bearing=1.0, meas_cov=np.diag([0.01, 0.001]),
+    ...                 confidences=[0.5, 0.5])
+    >>> associate([far, near], objs, [0, 0, 0], np.zeros((3, 3)), detector_model=model).tolist()
+    [-1, 0]
+    """
+    if not isinstance(detector_model, DirichletDetectorModel):
+        raise TypeError(
+            f"detector_model must be a DirichletDetectorModel, got {_short(detector_model)}"
+        )
+    n_cls = detector_model.n_classes
+    dets = _check_detections(detections, n_cls)
+    objs = list(objects)
+    for j, o in enumerate(objs):
+        if not isinstance(o, MapObject):
+            raise TypeError(f"objects[{j}] must be a MapObject, got {_short(o)}")
+        if o.class_probs.shape != (n_cls,):
+            raise ValueError(
+                f"objects[{j}].class_probs must have length {n_cls}, got {o.class_probs.shape[0]}"
+            )
+    pm, pc = _check_pose(pose_mean, pose_cov)
+    overlap = check_probability("min_class_overlap", min_class_overlap)
+    return _associate(dets, objs, pm, pc, detector_model, _gate(gate_probability), overlap)
+
+
+# --------------------------------------------------------------------------- the object map
+
+
+class ObjectMap:
+    """The object map O_t: map objects, their class vocabulary and the detector model.
+
+    It takes one frame of detections at a time (:meth:`update`): associates them with
+    the objects (:func:`associate`), updates the matched objects' position
+    (:func:`update_object_position`) and class beliefs, and starts new objects for the
+    rest (:func:`init_object_position`, class belief = detector update of a uniform
+    prior). Object ids count up from 0 and are never reused.
+
+    Parameters
+    ----------
+    classes : sequence of str
+        Class-name vocabulary (unique, non-empty names); C = len(classes).
+    detector_model : DirichletDetectorModel, optional
+        Over the C classes; default ``DirichletDetectorModel.symmetric(C)`` (the authors').
+    gate_probability : float
+        Probability of the chi-square (2 dof) association gate, in (0, 1).
+    min_class_overlap : float
+        Class-compatibility threshold of association, in [0, 1] (see :func:`associate`).
+
+    Examples
+    --------
+    >>> om = ObjectMap(("chair", "towel"))
+    >>> d = Detection(range=2.0, bearing=0.0, meas_cov=np.diag([0.01, 0.0025]),
+    ...               confidences=[0.2, 0.8])
+    >>> pose_cov = np.diag([0.01, 0.01, 0.0])
+    >>> om.update([d], [0.0, 0.0, 0.0], pose_cov, time=1.0).created
+    (0,)
+    >>> res = om.update([d], [0.1, 0.0, 0.0], pose_cov, time=2.0)
+    >>> res.updated, res.assignment
+    ((0,), (0,))
+    >>> o = om.objects[0]
+    >>> o.n_observations, o.last_seen, om.classes[o.most_likely_class]
+    (2, 2.0, 'towel')
+    """
+
+    __slots__ = ("_classes", "_gate", "_gate_probability", "_min_class_overlap", "_model",
+                 "_next_id", "_objects")
+
+    def __init__(
+        self,
+        classes: Sequence[str],
+        *,
+        detector_model: DirichletDetectorModel | None = None,
+        gate_probability: float = DEFAULT_GATE_PROBABILITY,
+        min_class_overlap: float = DEFAULT_MIN_CLASS_OVERLAP,
+    ) -> None:
+        if isinstance(classes, str) or not isinstance(classes, Sequence):
+            raise TypeError(f"classes must be a sequence of str, got {_short(classes)}")
+        names = tuple(classes)
+        if not names:
+            raise ValueError("classes must not be empty, got ()")
+        for i, name in enumerate(names):
+            if not isinstance(name, str) or not name:
+                raise ValueError(f"classes[{i}] must be a non-empty str, got {_short(name)}")
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise ValueError(f"classes must be unique, got duplicates {dup}")
+        if detector_model is None:
+            detector_model = DirichletDetectorModel.symmetric(len(names))
+        if not isinstance(detector_model, DirichletDetectorModel):
+            raise TypeError(
+                f"detector_model must be a DirichletDetectorModel, got {_short(detector_model)}"
+            )
+        if detector_model.n_classes != len(names):
+            raise ValueError(
+                f"detector_model must have {len(names)} classes (len(classes)), got "
+                f"{detector_model.n_classes}"
+            )
+        self._classes = names
+        self._model = detector_model
+        self._gate_probability = check_probability(
+            "gate_probability", gate_probability, open_low=True, open_high=True
+        )
+        self._gate = _gate(self._gate_probability)
+        self._min_class_overlap = check_probability("min_class_overlap", min_class_overlap)
+        self._objects: dict[int, MapObject] = {}
+        self._next_id = 0
+
+    @classmethod
+    def from_objects(
+        cls,
+        classes: Sequence[str],
+        objects: Sequence[MapObject],
+        *,
+        detector_model: DirichletDetectorModel | None = None,
+        gate_probability: float = DEFAULT_GATE_PROBABILITY,
+        min_class_overlap: float = DEFAULT_MIN_CLASS_OVERLAP,
+    ) -> ObjectMap:
+        """Restore a map from its objects; new ids continue after the largest id.
+
+        Raises
+        ------
+        ValueError
+            On duplicate ids or class_probs of the wrong length.
+
+        Examples
+        --------
+        >>> o = MapObject(id=7, mean=[1.0, 0.0], cov=np.eye(2), class_probs=[1.0, 0.0])
+        >>> om = ObjectMap.from_objects(("a", "b"), [o])
+        >>> om.next_id, len(om)
+        (8, 1)
+        """
+        om = cls(classes, detector_model=detector_model, gate_probability=gate_probability,
+                 min_class_overlap=min_class_overlap)
+        n_cls = len(om.classes)
+        for j, o in enumerate(objects):
+            if not isinstance(o, MapObject):
+                raise TypeError(f"objects[{j}] must be a MapObject, got {_short(o)}")
+            if o.class_probs.shape != (n_cls,):
+                raise ValueError(
+                    f"objects[{j}].class_probs must have length {n_cls} (len(classes)), got "
+                    f"{o.class_probs.shape[0]}"
+                )
+            if o.id in om._objects:
+                raise ValueError(f"objects[{j}].id must be unique, got duplicate id {o.id}")
+            om._objects[o.id] = o
+        om._objects = dict(sorted(om._objects.items()))
+        om._next_id = max(om._objects, default=-1) + 1
+        return om
+
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """The class-name vocabulary."""
+        return self._classes
+
+    @property
+    def detector_model(self) -> DirichletDetectorModel:
+        """The detector uncertainty model."""
+        return self._model
+
+    @property
+    def gate_probability(self) -> float:
+        """Probability of the chi-square association gate."""
+        return self._gate_probability
+
+    @property
+    def gate(self) -> float:
+        """Squared-Mahalanobis gate threshold, chi2.ppf(gate_probability, 2)."""
+        return self._gate
+
+    @property
+    def min_class_overlap(self) -> float:
+        """Class-compatibility threshold of association."""
+        return self._min_class_overlap
+
+    @property
+    def objects(self) -> tuple[MapObject, ...]:
+        """All objects, in increasing id order."""
+        return tuple(self._objects.values())
+
+    @property
+    def next_id(self) -> int:
+        """The id the next new object gets."""
+        return self._next_id
+
+    def __len__(self) -> int:
+        return len(self._objects)
+
+    def __contains__(self, object_id: object) -> bool:
+        return object_id in self._objects
+
+    def __getitem__(self, object_id: int) -> MapObject:
+        try:
+            return self._objects[object_id]
+        except KeyError:
+            raise KeyError(f"object_id {object_id!r} is not in the map") from None
+
+    def __repr__(self) -> str:
+        return f"ObjectMap(classes={self._classes!r}, n_objects={len(self._objects)})"
+
+    def update(
+        self,
+        detections: Sequence[Detection],
+        pose_mean: ArrayLike,
+        pose_cov: ArrayLike,
+        time: float,
+    ) -> ObjectMapUpdate:
+        """Fuse one frame of detections into the map.
+
+        Parameters
+        ----------
+        detections : sequence of Detection
+            The frame's detections, robot frame; confidences of length len(classes),
+            range >= :data:`MIN_RANGE`.
+        pose_mean : (3,) array_like
+            Robot pose mean at the frame (x [m], y [m], yaw [rad]).
+        pose_cov : (3, 3) array_like
+            Robot pose covariance, positive semi-definite (may be singular).
+        time : float
+            Time of the frame [s]; becomes ``last_seen`` of the objects it touches.
+
+        Returns
+        -------
+        ObjectMapUpdate
+
+        Raises
+        ------
+        ValueError
+            On a detection with a bad range or confidences of the wrong length, a bad pose
+            or a non-finite time. Nothing is changed when it raises.
+        """
+        dets = _check_detections(detections, len(self._classes))
+        pm, pc = _check_pose(pose_mean, pose_cov)
+        t = check_finite_scalar("time", time)
+        objs = list(self._objects.values())
+        match = _associate(dets, objs, pm, pc, self._model, self._gate, self._min_class_overlap)
+        uniform = np.full(len(self._classes), 1.0 / len(self._classes))
+        new_objects: dict[int, MapObject] = {}
+        created: list[int] = []
+        updated: list[int] = []
+        assignment: list[int] = []
+        next_id = self._next_id
+        for det, j in zip(dets, match):
+            z = np.array([det.range, det.bearing])
+            sd = np.asarray(det.meas_cov)
+            if j >= 0:
+                o = objs[j]
+                mean, cov = _update(np.asarray(o.mean), np.asarray(o.cov), pm, pc, z, sd)
+                probs = self._model.update(o.class_probs, det.confidences)
+                new_objects[o.id] = replace(o, mean=mean, cov=cov, class_probs=probs,
+                                            n_observations=o.n_observations + 1, last_seen=t)
+                updated.append(o.id)
+                assignment.append(o.id)
+            else:
+                mean, cov = _init(pm, pc, z, sd)
+                probs = self._model.update(uniform, det.confidences)
+                new_objects[next_id] = MapObject(id=next_id, mean=mean, cov=cov,
+                                                 class_probs=probs, n_observations=1, last_seen=t)
+                created.append(next_id)
+                assignment.append(next_id)
+                next_id += 1
+        self._objects.update(new_objects)
+        self._next_id = next_id
+        return ObjectMapUpdate(created=tuple(created), updated=tuple(updated),
+                               assignment=tuple(assignment))
+
+    def assign_rooms(self, rooms: Mapping[int, int]) -> tuple[MapObject, ...]:
+        """Set the room id of some objects (used by the FusedMap after room segmentation).
+
+        Parameters
+        ----------
+        rooms : mapping of int to int
+            Object id -> room id (>= 0, 0 = no room). Objects not named keep their room.
+
+        Returns
+        -------
+        tuple of MapObject
+            All objects after the change, in increasing id order.
+
+        Raises
+        ------
+        ValueError
+            If an id is not in the map or a room id is negative; nothing is changed then.
+
+        Examples
+        --------
+        >>> o = MapObject(id=0, mean=[1.0, 0.0], cov=np.eye(2), class_probs=[1.0])
+        >>> ObjectMap.from_objects(("a",), [o]).assign_rooms({0: 2})[0].room_id
+        2
+        """
+        if not isinstance(rooms, Mapping):
+            raise TypeError(f"rooms must be a mapping object id -> room id, got {_short(rooms)}")
+        changed = {}
+        for oid, room in rooms.items():
+            if oid not in self._objects:
+                raise ValueError(f"rooms names object id {oid!r}, which is not in the map")
+            changed[oid] = self._objects[oid].with_room(_check_int(f"rooms[{oid!r}]", room, 0))
+        self._objects.update(changed)
+        return self.objects

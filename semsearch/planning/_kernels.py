@@ -1,0 +1,578 @@
+"""Numba kernels of the planner: transition tensor, heuristic, VI, RTDP, LRTDP.
+
+Pure functions over arrays (STYLE.md section 5): no globals, no closures, no fastmath;
+they call only kernels of this file, mutate only the arrays they are given (plus local
+scratch) and return counts or status codes. The public wrappers in ``mdp.py`` and
+``solvers.py`` validate and allocate.
+
+Every Bellman backup goes through :func:`best_action`, which reads the model in one of
+two equivalent forms:
+
+- the general tensor ``next_state (S, 8, 3)`` / ``prob (S, 8, 3)`` (``structured=False``);
+- the slip structure (``structured=True``): the three outcomes of action ``a`` are the
+  *intended* moves of actions ``a``, ``a - 1`` and ``a + 1`` (mod 8) with the same
+  probabilities ``p0, p1, p1`` in every state, so the 8 successors ``nbr[s, :]`` and two
+  scalars replace the 24 tensor entries (8 gathers per backup instead of 24).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from semsearch._jit import njit
+
+
+@njit
+def build_transitions(free, index, rr, cc, dr, dc, slip, next_state, prob):
+    """Fill the grid transition tensor; return the number of blocked moves.
+
+    ``free (H, W) bool``, ``index (H, W) int32`` (state of a cell, -1 if none),
+    ``rr, cc (S,)`` the cell of each state, ``dr, dc (8,)`` the moves. Outcome 0 is the
+    intended move with ``1 - slip``, outcome 1 the move 45 degrees to the left
+    (action ``a - 1``), outcome 2 to the right (``a + 1``), each ``slip / 2``. A move that
+    leaves the grid, ends on a non-free cell or cuts a corner stays.
+    """
+    h, w = free.shape
+    n_states = rr.shape[0]
+    p_int = 1.0 - slip
+    p_side = 0.5 * slip
+    dest = np.empty(8, np.int32)
+    n_blocked = 0
+    for s in range(n_states):
+        r = rr[s]
+        c = cc[s]
+        for j in range(8):
+            r2 = r + dr[j]
+            c2 = c + dc[j]
+            ok = 0 <= r2 < h and 0 <= c2 < w
+            if ok:
+                ok = free[r2, c2]
+            if ok and dr[j] != 0 and dc[j] != 0:
+                ok = free[r2, c] and free[r, c2]
+            if ok:
+                dest[j] = index[r2, c2]
+            else:
+                dest[j] = s
+                n_blocked += 1
+        for a in range(8):
+            next_state[s, a, 0] = dest[a]
+            next_state[s, a, 1] = dest[(a + 7) % 8]
+            next_state[s, a, 2] = dest[(a + 1) % 8]
+            prob[s, a, 0] = p_int
+            prob[s, a, 1] = p_side
+            prob[s, a, 2] = p_side
+    return n_blocked
+
+
+@njit
+def predecessor_csr(next_state, prob, terminal, indptr, indices):
+    """Reverse graph in CSR form: ``indices[indptr[u]:indptr[u+1]]`` are the distinct
+    non-terminal states ``p`` with a positive-probability transition ``p -> u``.
+
+    ``indptr (S + 1,)`` and ``indices (S * A * K,)`` are filled; returns the entry count.
+    """
+    n_states, n_act, n_out = next_state.shape
+    indptr[:] = 0
+    seen = np.full(n_states, -1, np.int64)
+    for p in range(n_states):
+        if terminal[p]:
+            continue
+        for a in range(n_act):
+            for k in range(n_out):
+                if prob[p, a, k] > 0.0:
+                    u = next_state[p, a, k]
+                    if seen[u] != p:
+                        seen[u] = p
+                        indptr[u + 1] += 1
+    for u in range(n_states):
+        indptr[u + 1] += indptr[u]
+    fill = indptr[:-1].copy()
+    seen[:] = -1
+    for p in range(n_states):
+        if terminal[p]:
+            continue
+        for a in range(n_act):
+            for k in range(n_out):
+                if prob[p, a, k] > 0.0:
+                    u = next_state[p, a, k]
+                    if seen[u] != p:
+                        seen[u] = p
+                        indices[fill[u]] = p
+                        fill[u] += 1
+    return indptr[n_states]
+
+
+@njit
+def _heap_push(hv, hi, n, value, item):
+    """Push onto a binary max-heap stored in ``hv`` (values) / ``hi`` (items); new size."""
+    j = n
+    hv[j] = value
+    hi[j] = item
+    while j > 0:
+        parent = (j - 1) // 2
+        if hv[parent] >= hv[j]:
+            break
+        tv = hv[parent]
+        ti = hi[parent]
+        hv[parent] = hv[j]
+        hi[parent] = hi[j]
+        hv[j] = tv
+        hi[j] = ti
+        j = parent
+    return n + 1
+
+
+@njit
+def _heap_pop(hv, hi, n):
+    """Remove the top of the max-heap (read ``hv[0], hi[0]`` before); return the new size."""
+    n -= 1
+    hv[0] = hv[n]
+    hi[0] = hi[n]
+    j = 0
+    while True:
+        left = 2 * j + 1
+        if left >= n:
+            break
+        big = left
+        if left + 1 < n and hv[left + 1] > hv[left]:
+            big = left + 1
+        if hv[j] >= hv[big]:
+            break
+        tv = hv[big]
+        ti = hi[big]
+        hv[big] = hv[j]
+        hi[big] = hi[j]
+        hv[j] = tv
+        hi[j] = ti
+        j = big
+    return n
+
+
+@njit
+def relaxation_bound(indptr, indices, terminal, src, gamma, start, margin, out):
+    """Value of the deterministic relaxation, by a max-product Dijkstra; return pops.
+
+    ``out[s] = max over successors s' of phi(s')`` with
+    ``phi(s') = max(src[s'], gamma * out[s'] if s' is not terminal)``: the best a robot
+    could collect if it could pick the outcome of every move (``src`` is what arriving at
+    ``s'`` is worth). ``out`` is 0 on terminal states. Values shrink by ``gamma`` per hop,
+    so states settle in decreasing order of ``phi``. With ``start >= 0`` the search stops
+    once the heap's top falls below ``margin * out[start]``; every unsettled non-terminal
+    state then gets ``max(out, top)``, still an upper bound (all unsettled ``phi`` are
+    at most ``top``) and still consistent.
+    """
+    n_states = src.shape[0]
+    nnz = indptr[n_states]
+    phi = np.zeros(n_states)
+    done = np.zeros(n_states, np.bool_)
+    cap = n_states + nnz + 1
+    hv = np.empty(cap)
+    hi = np.empty(cap, np.int64)
+    n = 0
+    out[:] = 0.0
+    for u in range(n_states):
+        if src[u] > 0.0:
+            phi[u] = src[u]
+            n = _heap_push(hv, hi, n, src[u], u)
+    pops = 0
+    top = 0.0
+    stopped = False
+    while n > 0:
+        v = hv[0]
+        u = hi[0]
+        if done[u] or v < phi[u]:
+            n = _heap_pop(hv, hi, n)
+            continue
+        if start >= 0 and out[start] > 0.0 and v < margin * out[start]:
+            top = v
+            stopped = True
+            break
+        n = _heap_pop(hv, hi, n)
+        done[u] = True
+        pops += 1
+        for j in range(indptr[u], indptr[u + 1]):
+            p = indices[j]
+            if v > out[p]:
+                out[p] = v
+                cand = gamma * v
+                if not done[p] and cand > phi[p]:
+                    phi[p] = cand
+                    n = _heap_push(hv, hi, n, cand, p)
+    if stopped:
+        for s in range(n_states):
+            if not terminal[s] and out[s] < top:
+                out[s] = top
+    for s in range(n_states):
+        if terminal[s]:
+            out[s] = 0.0
+    return pops
+
+
+@njit
+def best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma, values):
+    """Bellman backup of state ``s``: ``(max_a Q, argmax_a Q, min_a Q)``.
+
+    ``Q(s, a) = sum_k prob * (reward[s'] + gamma * values[s'] * (not terminal[s']))``;
+    ties go to the lowest action index.
+    """
+    best = -np.inf
+    worst = np.inf
+    best_a = 0
+    if structured:
+        u = np.empty(8)
+        for j in range(8):
+            n = nbr[s, j]
+            if terminal[n]:
+                u[j] = reward[n]
+            else:
+                u[j] = reward[n] + gamma * values[n]
+        for a in range(8):
+            q = p0 * u[a] + p1 * (u[(a + 7) % 8] + u[(a + 1) % 8])
+            if q > best:
+                best = q
+                best_a = a
+            if q < worst:
+                worst = q
+    else:
+        n_act = next_state.shape[1]
+        n_out = next_state.shape[2]
+        for a in range(n_act):
+            q = 0.0
+            for k in range(n_out):
+                p = prob[s, a, k]
+                if p != 0.0:
+                    n = next_state[s, a, k]
+                    if terminal[n]:
+                        q += p * reward[n]
+                    else:
+                        q += p * (reward[n] + gamma * values[n])
+            if q > best:
+                best = q
+                best_a = a
+            if q < worst:
+                worst = q
+    return best, best_a, worst
+
+
+@njit
+def _sample(s, a, next_state, prob, nbr, p0, p1, structured, rng):
+    """Draw the successor of ``(s, a)`` with one uniform from ``rng``."""
+    x = rng.random()
+    if structured:
+        if x < p0:
+            return nbr[s, a]
+        if x < p0 + p1:
+            return nbr[s, (a + 7) % 8]
+        return nbr[s, (a + 1) % 8]
+    n_out = next_state.shape[2]
+    acc = 0.0
+    last = s
+    for k in range(n_out):
+        p = prob[s, a, k]
+        if p > 0.0:
+            last = next_state[s, a, k]
+            acc += p
+            if x < acc:
+                return last
+    return last
+
+
+@njit
+def value_iteration(order, start, next_state, prob, nbr, p0, p1, structured, reward, terminal,
+                    gamma, values, tol_rel, floor, max_sweeps, stats):
+    """Gauss-Seidel value iteration in the given state order; 1 if converged else 0.
+
+    Stops when the error bound ``gamma / (1 - gamma) * residual`` is at most
+    ``tol_rel * max(|values[start]|, floor)`` (``max |values|`` if ``start < 0``).
+    ``stats`` (float64): ``[0]`` += backups, ``[1]`` += sweeps, ``[2]`` = error bound.
+    """
+    n_order = order.shape[0]
+    factor = gamma / (1.0 - gamma)
+    for _sweep in range(max_sweeps):
+        res = 0.0
+        for i in range(n_order):
+            s = order[i]
+            if terminal[s]:
+                values[s] = 0.0
+                continue
+            v, _a, _w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward,
+                                    terminal, gamma, values)
+            d = abs(v - values[s])
+            if d > res:
+                res = d
+            values[s] = v
+        stats[0] += n_order
+        stats[1] += 1
+        stats[2] = factor * res
+        if start >= 0:
+            scale = abs(values[start])
+        else:
+            scale = 0.0
+            for s in range(values.shape[0]):
+                if abs(values[s]) > scale:
+                    scale = abs(values[s])
+        if scale < floor:
+            scale = floor
+        if factor * res <= tol_rel * scale:
+            return 1
+    return 0
+
+
+@njit
+def _check_solved(s0, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma,
+                  values, solved, eps, open_, closed, mark, stats):
+    """Bonet and Geffner's checkSolved: label the greedy closure of ``s0`` if every
+    residual in it is at most ``eps``, else back up the closure in reverse order."""
+    rv = True
+    n_open = 0
+    n_closed = 0
+    if not solved[s0]:
+        open_[0] = s0
+        n_open = 1
+        mark[s0] = True
+    n_out = next_state.shape[2]
+    while n_open > 0:
+        n_open -= 1
+        s = open_[n_open]
+        closed[n_closed] = s
+        n_closed += 1
+        if terminal[s]:
+            continue
+        v, a, _w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal,
+                               gamma, values)
+        stats[0] += 1
+        if abs(v - values[s]) > eps:
+            rv = False
+            continue
+        if structured:
+            for k in range(3):
+                if k == 0:
+                    n = nbr[s, a]
+                    p = p0
+                elif k == 1:
+                    n = nbr[s, (a + 7) % 8]
+                    p = p1
+                else:
+                    n = nbr[s, (a + 1) % 8]
+                    p = p1
+                if p > 0.0 and not solved[n] and not mark[n]:
+                    mark[n] = True
+                    open_[n_open] = n
+                    n_open += 1
+        else:
+            for k in range(n_out):
+                if prob[s, a, k] > 0.0:
+                    n = next_state[s, a, k]
+                    if not solved[n] and not mark[n]:
+                        mark[n] = True
+                        open_[n_open] = n
+                        n_open += 1
+    if rv:
+        for i in range(n_closed):
+            solved[closed[i]] = True
+            mark[closed[i]] = False
+    else:
+        while n_closed > 0:
+            n_closed -= 1
+            s = closed[n_closed]
+            mark[s] = False
+            if not terminal[s]:
+                v, _a, _w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward,
+                                        terminal, gamma, values)
+                values[s] = v
+                stats[0] += 1
+    return rv
+
+
+@njit
+def lrtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma, values,
+          solved, tol_rel, floor, max_trials, max_depth, rng, stats):
+    """Labelled RTDP (Bonet and Geffner 2003) from ``start``; 1 if ``start`` is solved.
+
+    Runs at most ``max_trials`` trials (the wrapper calls again to continue: labels and
+    values persist in ``solved`` and ``values``). The residual threshold of each trial is
+    ``eps = tol_rel * (1 - gamma) / 2 * max(|values[start]|, floor)``, so a solved start
+    satisfies ``values[start] - V*(start) <= eps / (1 - gamma)``.
+    ``stats``: ``[0]`` += backups, ``[1]`` += trials, ``[2]`` = max eps used by labels.
+    """
+    n_states = values.shape[0]
+    visited = np.empty(max_depth + 1, np.int64)
+    open_ = np.empty(n_states, np.int64)
+    closed = np.empty(n_states, np.int64)
+    mark = np.zeros(n_states, np.bool_)
+    for _t in range(max_trials):
+        if solved[start]:
+            return 1
+        scale = abs(values[start])
+        if scale < floor:
+            scale = floor
+        eps = 0.5 * tol_rel * (1.0 - gamma) * scale
+        if eps > stats[2]:
+            stats[2] = eps
+        s = start
+        depth = 0
+        while not solved[s] and depth < max_depth:
+            visited[depth] = s
+            depth += 1
+            if terminal[s]:
+                break
+            v, a, _w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward,
+                                   terminal, gamma, values)
+            values[s] = v
+            stats[0] += 1
+            s = _sample(s, a, next_state, prob, nbr, p0, p1, structured, rng)
+        stats[1] += 1
+        while depth > 0:
+            depth -= 1
+            if not _check_solved(visited[depth], next_state, prob, nbr, p0, p1, structured,
+                                 reward, terminal, gamma, values, solved, eps, open_, closed,
+                                 mark, stats):
+                break
+    if solved[start]:
+        return 1
+    return 0
+
+
+@njit
+def greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma,
+                   values, policy, stats):
+    """Greedy policy on the states reachable from ``start`` under it; return their count.
+
+    ``policy`` (int8, pre-filled with -1) gets the greedy action, or -1 where every action
+    has the same Q (nothing to choose). ``stats[3]`` = max residual over the closure.
+    """
+    n_states = values.shape[0]
+    mark = np.zeros(n_states, np.bool_)
+    stack = np.empty(n_states, np.int64)
+    n_stack = 1
+    stack[0] = start
+    mark[start] = True
+    count = 0
+    res = 0.0
+    n_out = next_state.shape[2]
+    while n_stack > 0:
+        n_stack -= 1
+        s = stack[n_stack]
+        count += 1
+        if terminal[s]:
+            continue
+        v, a, w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal,
+                              gamma, values)
+        d = abs(v - values[s])
+        if d > res:
+            res = d
+        if v == w:
+            continue
+        policy[s] = a
+        for k in range(n_out):
+            if structured:
+                if k == 0:
+                    n = nbr[s, a]
+                    p = p0
+                elif k == 1:
+                    n = nbr[s, (a + 7) % 8]
+                    p = p1
+                else:
+                    n = nbr[s, (a + 1) % 8]
+                    p = p1
+            else:
+                n = next_state[s, a, k]
+                p = prob[s, a, k]
+            if p > 0.0 and not mark[n]:
+                mark[n] = True
+                stack[n_stack] = n
+                n_stack += 1
+    stats[3] = res
+    return count
+
+
+@njit
+def rtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma, values,
+         tol_rel, floor, max_trials, max_depth, check_every, rng, stats):
+    """Plain RTDP (Barto, Bradtke and Singh 1995) from ``start``; 1 if converged.
+
+    Trials end at a terminal state or after ``max_depth`` steps. Every ``check_every``
+    trials the greedy closure of ``start`` is checked: converged when its largest residual
+    is at most ``tol_rel * (1 - gamma) * max(|values[start]|, floor)``.
+    ``stats``: ``[0]`` += backups, ``[1]`` += trials, ``[3]`` = last closure residual.
+    """
+    n_states = values.shape[0]
+    policy = np.full(n_states, -1, np.int8)
+    for t in range(max_trials):
+        s = start
+        depth = 0
+        while depth < max_depth and not terminal[s]:
+            v, a, _w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward,
+                                   terminal, gamma, values)
+            values[s] = v
+            stats[0] += 1
+            depth += 1
+            s = _sample(s, a, next_state, prob, nbr, p0, p1, structured, rng)
+        stats[1] += 1
+        if (t + 1) % check_every == 0 or t == max_trials - 1:
+            scale = abs(values[start])
+            if scale < floor:
+                scale = floor
+            greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward, terminal,
+                           gamma, values, policy, stats)
+            if stats[3] <= tol_rel * (1.0 - gamma) * scale:
+                return 1
+    return 0
+
+
+@njit
+def greedy_all(next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma, values,
+               policy):
+    """Greedy action of every non-terminal state (-1 where all actions tie); max residual."""
+    res = 0.0
+    for s in range(values.shape[0]):
+        if terminal[s]:
+            policy[s] = -1
+            continue
+        v, a, w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal,
+                              gamma, values)
+        d = abs(v - values[s])
+        if d > res:
+            res = d
+        policy[s] = -1 if v == w else a
+    return res
+
+
+@njit
+def repair_upper_bound(indptr, indices, next_state, prob, nbr, p0, p1, structured, reward,
+                       terminal, gamma, h, values, rtol):
+    """Make ``values`` (already ``<= h``) consistent: ``values >= T values`` everywhere.
+
+    Any state whose backup exceeds its value (beyond ``rtol`` relative) is raised to
+    ``h``; its predecessors are then rechecked. Since ``h`` is consistent and the minimum
+    of consistent functions is consistent, the result is an upper bound on ``V*``
+    (``U >= T U`` implies ``U >= T^n U -> V*``). Returns the number of states raised.
+    """
+    n_states = values.shape[0]
+    queue = np.empty(n_states, np.int64)
+    inq = np.zeros(n_states, np.bool_)
+    head = 0
+    size = 0
+    for s in range(n_states):
+        if not terminal[s] and values[s] < h[s]:
+            queue[size] = s
+            size += 1
+            inq[s] = True
+    raised = 0
+    while size > 0:
+        s = queue[head]
+        head = (head + 1) % n_states
+        size -= 1
+        inq[s] = False
+        v, _a, _w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal,
+                                gamma, values)
+        if v > values[s] + rtol * abs(values[s]) + 1e-300:
+            values[s] = h[s]
+            raised += 1
+            for j in range(indptr[s], indptr[s + 1]):
+                p = indices[j]
+                if not inq[p] and values[p] < h[p]:
+                    queue[(head + size) % n_states] = p
+                    size += 1
+                    inq[p] = True
+    return raised

@@ -1,0 +1,480 @@
+"""Tests of object-level semantic SLAM (Qian, Fu, Xiao, Section "Semantic SLAM")."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.stats import chi2
+
+from semsearch.mapping.detector import DirichletDetectorModel
+from semsearch.mapping.objects import (
+    MIN_RANGE,
+    MapObject,
+    ObjectMap,
+    ObjectMapUpdate,
+    associate,
+    init_object_position,
+    update_object_position,
+)
+from semsearch.types import Detection
+from tests.strategies import covariances, pose_covariances, poses
+
+# --------------------------------------------------------------------------- independent truth
+
+
+def h(m: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The measurement model, vectorised over leading axes of m and x."""
+    d = m - x[..., :2]
+    return np.stack([np.hypot(d[..., 0], d[..., 1]), np.arctan2(d[..., 1], d[..., 0]) - x[..., 2]], -1)
+
+
+def wrap(a):
+    return np.pi - np.mod(np.pi - a, 2 * np.pi)
+
+
+def jacobians_fd(m: np.ndarray, x: np.ndarray, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """dh/dm (2, 2) and dh/dx (2, 3) by central differences."""
+    k1 = np.empty((2, 2))
+    k2 = np.empty((2, 3))
+    for i in range(2):
+        e = np.zeros(2)
+        e[i] = eps
+        k1[:, i] = wrap(h(m + e, x) - h(m - e, x)) / (2 * eps)
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = eps
+        k2[:, i] = wrap(h(m, x + e) - h(m, x - e)) / (2 * eps)
+    return k1, k2
+
+
+def printed_update(mean, cov, pose_mean, pose_cov, z, sd):
+    """The paper's closed form, with Psi, literally (needs an invertible pose covariance)."""
+    inv = np.linalg.inv
+    k1, k2 = jacobians_fd(mean, pose_mean)
+    dz = z - h(mean, pose_mean)
+    dz[1] = wrap(dz[1])
+    sdi = inv(sd)
+    psi = inv(k2.T @ sdi @ k2 + inv(pose_cov))
+    sigma = inv(k1.T @ sdi @ k1 + inv(cov) - k1.T @ sdi @ k2 @ psi @ k2.T @ sdi @ k1)
+    mu = mean + sigma @ k1.T @ (sdi - sdi @ k2 @ psi @ k2.T @ sdi) @ dz
+    return mu, sigma
+
+
+def mahalanobis(e: np.ndarray, cov: np.ndarray) -> float:
+    return float(np.sqrt(e @ np.linalg.solve(cov, e)))
+
+
+def relerr(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+def _mc_case():
+    m0 = np.array([4.0, 1.5])
+    cov0 = np.array([[0.02, 0.005], [0.005, 0.015]])
+    pose = np.array([0.3, -0.2, 0.25])
+    pose_cov = np.array([[0.004, 0.001, 0.0], [0.001, 0.003, 0.0002], [0.0, 0.0002, 0.0004]])
+    sd = np.diag([0.08**2, 0.015**2])
+    z = h(m0, pose) + np.array([0.1, -0.02])
+    return m0, cov0, pose, pose_cov, z, sd
+
+
+# --------------------------------------------------------------------------- position update
+
+
+@given(
+    pose=poses(extent=20.0),
+    rng_bearing=st.tuples(st.floats(1.0, 15.0), st.floats(-np.pi, np.pi)),
+    cov=covariances(2, 0.05, 1.0),
+    pose_cov=covariances(3, 0.05, 0.5),
+    sd=covariances(2, 0.05, 0.5),
+    offset=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.3, 0.3)),
+)
+def test_update_equals_the_printed_closed_form(pose, rng_bearing, cov, pose_cov, sd, offset) -> None:
+    r, b = rng_bearing
+    mean = pose[:2] + r * np.array([np.cos(pose[2] + b), np.sin(pose[2] + b)])
+    z = h(mean, pose) + np.array(offset)
+    z[1] = wrap(z[1])
+    mu, sigma = update_object_position(mean, cov, pose, pose_cov, z, sd)
+    mu_p, sigma_p = printed_update(mean, cov, pose, pose_cov, z, sd)
+    np.testing.assert_allclose(sigma, sigma_p, rtol=1e-5, atol=1e-7 * np.abs(cov).max())
+    np.testing.assert_allclose(mu, mu_p, rtol=1e-6, atol=1e-6 * np.sqrt(np.abs(cov).max()))
+
+
+@given(
+    pose=poses(extent=20.0),
+    rng_bearing=st.tuples(st.floats(0.05, 30.0), st.floats(-np.pi, np.pi)),
+    cov=covariances(2, 1e-3, 3.0),
+    pose_cov=pose_covariances(),
+    sd=covariances(2, 1e-3, 1.0),
+    offset=st.tuples(st.floats(-1.0, 1.0), st.floats(-np.pi, np.pi)),
+)
+def test_update_keeps_covariance_spd_and_never_grows(pose, rng_bearing, cov, pose_cov, sd, offset):
+    r, b = rng_bearing
+    mean = pose[:2] + r * np.array([np.cos(pose[2] + b), np.sin(pose[2] + b)])
+    z = np.array([max(r + offset[0], 0.01), b + offset[1]])
+    mu, sigma = update_object_position(mean, cov, pose, pose_cov, z, sd)
+    assert np.all(np.isfinite(mu))
+    assert np.array_equal(sigma, sigma.T)
+    scale = np.abs(cov).max()
+    assert np.linalg.eigvalsh(sigma)[0] > 0.0
+    assert np.linalg.eigvalsh(cov - sigma)[0] >= -1e-9 * scale
+
+
+def test_update_matches_monte_carlo_bayes_integral() -> None:
+    """Sample object and pose from their Gaussians, weight by p(z | m, x): eq. "filter"."""
+    m0, cov0, pose, pose_cov, z, sd = _mc_case()
+    rng = np.random.default_rng(20260513)
+    n = 400_000
+    m = rng.multivariate_normal(m0, cov0, n)
+    x = rng.multivariate_normal(pose, pose_cov, n)
+    r = z - h(m, x)
+    r[:, 1] = wrap(r[:, 1])
+    w = np.exp(-0.5 * np.einsum("ni,ij,nj->n", r, np.linalg.inv(sd), r))
+    w /= w.sum()
+    assert 1.0 / np.sum(w**2) > 20_000  # enough effective samples
+    mc_mean = w @ m
+    mc_cov = (m - mc_mean).T @ ((m - mc_mean) * w[:, None])
+
+    mean, cov = update_object_position(m0, cov0, pose, pose_cov, z, sd)
+    assert mahalanobis(mc_mean - mean, cov) < 0.05
+    assert relerr(cov, mc_cov) < 0.04
+    # The test has teeth: ignoring the pose uncertainty is far off.
+    mean0, cov0_naive = update_object_position(m0, cov0, pose, np.zeros((3, 3)), z, sd)
+    assert relerr(cov0_naive, mc_cov) > 0.3
+    assert mahalanobis(mc_mean - mean0, cov0_naive) > 0.2
+
+
+def test_init_matches_monte_carlo() -> None:
+    _, _, pose, pose_cov, z, sd = _mc_case()
+    rng = np.random.default_rng(99)
+    n = 200_000
+    x = rng.multivariate_normal(pose, pose_cov, n)
+    zz = z - rng.multivariate_normal(np.zeros(2), sd, n)
+    phi = x[:, 2] + zz[:, 1]
+    m = x[:, :2] + zz[:, :1] * np.stack([np.cos(phi), np.sin(phi)], -1)
+    mean, cov = init_object_position(pose, pose_cov, z, sd)
+    assert mahalanobis(m.mean(axis=0) - mean, cov) < 0.05
+    assert relerr(cov, np.cov(m.T)) < 0.03
+    np.testing.assert_allclose(h(mean, pose), z, atol=1e-12)  # it inverts h
+    _, cov_naive = init_object_position(pose, np.zeros((3, 3)), z, sd)
+    assert relerr(cov_naive, np.cov(m.T)) > 0.3
+
+
+def test_update_known_answer_object_straight_ahead() -> None:
+    """Object on the robot's x axis, exact pose: range fuses along x, bearing*range along y."""
+    a, b, sr, sb, r = 0.04, 0.09, 0.1, 0.05, 3.0
+    mean, cov = update_object_position(
+        [r, 0.0], np.diag([a, b]), [0.0, 0.0, 0.0], np.zeros((3, 3)), [r + 0.2, 0.0], np.diag([sr**2, sb**2])
+    )
+    lat = (r * sb) ** 2
+    np.testing.assert_allclose(cov, np.diag([a * sr**2 / (a + sr**2), b * lat / (b + lat)]), atol=1e-15)
+    np.testing.assert_allclose(mean, [r + 0.2 * a / (a + sr**2), 0.0], atol=1e-15)
+    # Yaw uncertainty of the robot acts like extra bearing noise here.
+    _, cov_yaw = update_object_position(
+        [r, 0.0], np.diag([a, b]), [0.0, 0.0, 0.0], np.diag([0.0, 0.0, sb**2]), [r, 0.0],
+        np.diag([sr**2, sb**2])
+    )
+    lat2 = 2 * lat
+    np.testing.assert_allclose(cov_yaw[1, 1], b * lat2 / (b + lat2), rtol=1e-12)
+
+
+def test_update_wraps_the_bearing_residual() -> None:
+    mean = np.array([-3.0, 0.03])  # bearing just below pi
+    args = (np.eye(2) * 0.01, [0.0, 0.0, 0.0], np.diag([1e-4, 1e-4, 0.0]))
+    sd = np.diag([0.01, 0.001])
+    m1, c1 = update_object_position(mean, *args, [3.0, -np.pi + 0.02], sd)
+    m2, c2 = update_object_position(mean, *args, [3.0, np.pi + 0.02], sd)
+    np.testing.assert_allclose(m1, m2, atol=1e-12)
+    np.testing.assert_allclose(c1, c2, atol=1e-15)
+    assert np.linalg.norm(m1 - mean) < 0.1  # a small correction, not a 2 pi jump
+
+
+def test_singular_pose_covariance_is_continuous() -> None:
+    m0, cov0, pose, pose_cov, z, sd = _mc_case()
+    sing = pose_cov.copy()
+    sing[2, :] = sing[:, 2] = 0.0
+    near = sing.copy()
+    near[2, 2] = 1e-14
+    mu_s, cov_s = update_object_position(m0, cov0, pose, sing, z, sd)
+    mu_n, cov_n = update_object_position(m0, cov0, pose, near, z, sd)
+    np.testing.assert_allclose(mu_s, mu_n, atol=1e-9)
+    np.testing.assert_allclose(cov_s, cov_n, atol=1e-12)
+    _, cov_i = init_object_position(pose, sing, z, sd)
+    assert np.linalg.eigvalsh(cov_i)[0] > 0
+
+
+def test_update_does_not_modify_inputs() -> None:
+    m0, cov0, pose, pose_cov, z, sd = _mc_case()
+    copies = [a.copy() for a in (m0, cov0, pose, pose_cov, z, sd)]
+    update_object_position(m0, cov0, pose, pose_cov, z, sd)
+    init_object_position(pose, pose_cov, z, sd)
+    for a, b in zip((m0, cov0, pose, pose_cov, z, sd), copies):
+        assert np.array_equal(a, b)
+
+
+def test_position_errors() -> None:
+    m0, cov0, pose, pose_cov, z, sd = _mc_case()
+    with pytest.raises(ValueError, match=r"z\[0\] \(range\) must be >= MIN_RANGE = 0.001 \[m\], got 0.0"):
+        update_object_position(m0, cov0, pose, pose_cov, [0.0, 0.1], sd)
+    with pytest.raises(ValueError, match=r"z\[0\] \(range\) must be >= MIN_RANGE"):
+        init_object_position(pose, pose_cov, [MIN_RANGE / 2, 0.1], sd)
+    with pytest.raises(ValueError, match="z must be finite, got"):
+        update_object_position(m0, cov0, pose, pose_cov, [np.nan, 0.1], sd)
+    with pytest.raises(ValueError, match="mean must be finite"):
+        update_object_position([np.nan, 1.0], cov0, pose, pose_cov, z, sd)
+    with pytest.raises(ValueError, match="pose_mean must be finite"):
+        init_object_position([0.0, np.inf, 0.0], pose_cov, z, sd)
+    with pytest.raises(ValueError, match=r"mean must be >= MIN_RANGE = 0.001 \[m\] from the robot"):
+        update_object_position(pose[:2], cov0, pose, pose_cov, z, sd)
+    with pytest.raises(ValueError, match="cov must be positive definite"):
+        update_object_position(m0, np.diag([0.01, 0.0]), pose, pose_cov, z, sd)
+    with pytest.raises(ValueError, match="pose_cov must be positive semi-definite"):
+        update_object_position(m0, cov0, pose, -np.eye(3), z, sd)
+    with pytest.raises(ValueError, match="meas_cov must be symmetric"):
+        update_object_position(m0, cov0, pose, pose_cov, z, [[1.0, 0.5], [0.0, 1.0]])
+    with pytest.raises(ValueError, match=r"pose_mean must have shape \(3\), got shape \(2,\)"):
+        update_object_position(m0, cov0, pose[:2], pose_cov, z, sd)
+
+
+# --------------------------------------------------------------------------- MapObject
+
+
+def _obj(**kw) -> MapObject:
+    base = dict(id=0, mean=[1.0, 2.0], cov=np.eye(2) * 0.01, class_probs=[0.25, 0.75])
+    base.update(kw)
+    return MapObject(**base)
+
+
+def test_map_object_stores_readonly_copies() -> None:
+    mean = np.array([1.0, 2.0])
+    o = _obj(mean=mean, room_id=3, n_observations=4, last_seen=2.5)
+    assert not o.mean.flags.writeable and not o.cov.flags.writeable
+    assert not o.class_probs.flags.writeable
+    mean[0] = 99.0
+    assert o.mean[0] == 1.0 and mean.flags.writeable
+    assert o.most_likely_class == 1
+    assert o.with_room(5).room_id == 5 and o.room_id == 3
+
+
+def test_map_object_dict_round_trip_through_json() -> None:
+    o = _obj(id=12, room_id=2, n_observations=7, last_seen=13.25)
+    d = json.loads(json.dumps(o.to_dict()))
+    assert MapObject.from_dict(d) == o
+    assert MapObject.from_dict(d) != o.with_room(1)
+    with pytest.raises(ValueError, match=r"data is missing key\(s\) \['cov'\]"):
+        MapObject.from_dict({k: v for k, v in d.items() if k != "cov"})
+    with pytest.raises(ValueError, match=r"data has unknown key\(s\) \['colour'\]"):
+        MapObject.from_dict({**d, "colour": "red"})
+    assert MapObject.from_dict({k: d[k] for k in ("id", "mean", "cov", "class_probs")}).room_id == 0
+
+
+@pytest.mark.parametrize(
+    ("kw", "exc", "match"),
+    [
+        ({"cov": [[1.0, 0.0], [0.0, -1.0]]}, ValueError, "cov must be positive definite"),
+        ({"cov": np.eye(3)}, ValueError, r"cov must have shape \(2, 2\)"),
+        ({"mean": [1.0, 2.0, 3.0]}, ValueError, r"mean must have shape \(2\)"),
+        ({"mean": [np.nan, 0.0]}, ValueError, "mean must be finite"),
+        ({"class_probs": [0.5, 0.4]}, ValueError, r"class_probs must be >= 0 and sum to 1, got \[0.5, 0.4\]"),
+        ({"class_probs": [1.2, -0.2]}, ValueError, "class_probs must be >= 0"),
+        ({"id": -1}, ValueError, "id must be >= 0, got -1"),
+        ({"id": True}, TypeError, "id must be an int"),
+        ({"room_id": -2}, ValueError, "room_id must be >= 0, got -2"),
+        ({"n_observations": 1.5}, TypeError, "n_observations must be an int"),
+        ({"last_seen": np.inf}, ValueError, "last_seen must be finite"),
+    ],
+)
+def test_map_object_validation(kw, exc, match) -> None:
+    with pytest.raises(exc, match=match):
+        _obj(**kw)
+
+
+# --------------------------------------------------------------------------- ObjectMap
+
+
+SD = np.diag([0.05**2, 0.02**2])
+
+
+def _det(z, conf, sd=SD) -> Detection:
+    return Detection(range=float(z[0]), bearing=float(z[1]), meas_cov=sd, confidences=conf)
+
+
+def test_two_objects_tracked_from_a_moving_noisy_pose() -> None:
+    rng = np.random.default_rng(42)
+    model = DirichletDetectorModel(alphas=np.ones((3, 3)) + 4.0 * np.eye(3))
+    om = ObjectMap(("chair", "towel", "tv"), detector_model=model)
+    truth = np.array([[3.0, 1.0], [-2.0, 4.0]])
+    classes = [0, 2]
+    pose_cov = np.diag([0.03**2, 0.03**2, 0.01**2])
+    pose_chol = np.linalg.cholesky(pose_cov)
+    for k in range(150):
+        t = 0.05 * k
+        true_pose = np.array([1.5 * np.cos(t), 1.5 * np.sin(t), t + np.pi / 2])
+        est_pose = true_pose + pose_chol @ rng.standard_normal(3)  # SLAM error ~ N(0, pose_cov)
+        dets = []
+        for m, c in zip(truth, classes):
+            z = h(m, true_pose) + np.linalg.cholesky(SD) @ rng.standard_normal(2)
+            dets.append(_det([z[0], wrap(z[1])], model.sample(c, rng=rng)))
+        order = rng.permutation(2)  # detection order must not matter
+        res = om.update([dets[i] for i in order], est_pose, pose_cov, time=float(k))
+        if k == 0:
+            assert res.created == (0, 1)
+        else:
+            assert res.created == () and sorted(res.updated) == [0, 1]
+            assert [res.assignment[list(order).index(i)] for i in range(2)] == [0, 1]
+    assert len(om) == 2
+    for o, m, c in zip(om.objects, truth, classes):
+        assert np.linalg.norm(o.mean - m) < 0.03
+        assert mahalanobis(o.mean - m, o.cov) < np.sqrt(chi2.ppf(0.999, 2))  # consistent
+        assert o.most_likely_class == c and o.class_probs[c] > 0.999
+        assert o.n_observations == 150 and o.last_seen == 149.0
+
+
+def _one_object_map(**kw) -> tuple[ObjectMap, np.ndarray, np.ndarray]:
+    """A map with one object at (4, 1); the robot at pose (0.5, 0.2, 0.3)."""
+    o = MapObject(id=0, mean=[4.0, 1.0], cov=[[0.02, 0.004], [0.004, 0.01]], class_probs=[0.5, 0.3, 0.2])
+    om = ObjectMap.from_objects(("a", "b", "c"), [o], **kw)
+    pose = np.array([0.5, 0.2, 0.3])
+    pose_cov = np.array([[0.004, 0.001, 0.0], [0.001, 0.003, 0.0], [0.0, 0.0, 0.0]])
+    return om, pose, pose_cov
+
+
+def test_far_detection_creates_a_new_object() -> None:
+    om, pose, pose_cov = _one_object_map()
+    far = h(np.array([4.0, 3.0]), pose)  # 2 m from the object, tens of sigmas
+    res = om.update([_det(far, [1, 1, 1])], pose, pose_cov, time=1.0)
+    assert res == ObjectMapUpdate(created=(1,), updated=(), assignment=(1,))
+    assert len(om) == 2
+    np.testing.assert_allclose(om[1].mean, [4.0, 3.0], atol=1e-12)
+    assert om[0] == _one_object_map()[0][0]  # untouched
+
+
+@pytest.mark.parametrize(("factor", "updated"), [(0.95, True), (1.05, False)])
+def test_gate_is_chi_square_on_the_full_innovation_covariance(factor, updated) -> None:
+    """d2 computed here independently (finite-difference Jacobians) just inside / outside the gate."""
+    om, pose, pose_cov = _one_object_map()
+    o = om[0]
+    k1, k2 = jacobians_fd(np.asarray(o.mean), pose)
+    s = k1 @ o.cov @ k1.T + k2 @ pose_cov @ k2.T + SD
+    gate = chi2.ppf(0.99, 2)
+    assert om.gate == pytest.approx(gate)
+    direction = np.linalg.cholesky(s) @ np.array([0.6, -0.8])  # d2 = 1 along it
+    z = h(np.asarray(o.mean), pose) + np.sqrt(factor * gate) * direction
+    res = om.update([_det(z, [1, 1, 1])], pose, pose_cov, time=1.0)
+    assert (res.updated == (0,)) is updated
+    assert (res.created == (1,)) is not updated
+
+
+def test_class_compatibility_gate() -> None:
+    sharp = DirichletDetectorModel(alphas=np.ones((3, 3)) + 20 * np.eye(3))
+    o = MapObject(id=4, mean=[4.0, 1.0], cov=np.eye(2) * 0.01, class_probs=[0.98, 0.01, 0.01])
+    pose, pose_cov = np.array([0.0, 0.0, 0.0]), np.zeros((3, 3))
+    z = h(np.array([4.0, 1.0]), pose)
+    det = _det(z, [0.01, 0.98, 0.01])  # confidently class 1 at the object's exact position
+    q = sharp.update(np.full(3, 1 / 3), det.confidences)
+    overlap = q @ o.class_probs
+    assert overlap < 0.05
+    strict = ObjectMap.from_objects(("a", "b", "c"), [o], detector_model=sharp)
+    assert strict.update([det], pose, pose_cov, time=0.0).created == (5,)
+    lax = ObjectMap.from_objects(("a", "b", "c"), [o], detector_model=sharp, min_class_overlap=0.0)
+    assert lax.update([det], pose, pose_cov, time=0.0).updated == (4,)
+    # A detection of the object's own class at the same place is fused.
+    same = _det(z, [0.98, 0.01, 0.01])
+    assert ObjectMap.from_objects(("a", "b", "c"), [o], detector_model=sharp).update(
+        [same], pose, pose_cov, time=0.0
+    ).updated == (4,)
+
+
+def test_joint_assignment_beats_greedy_nearest_neighbour() -> None:
+    """d1 is nearest to B, but only A can take d1 if B is to take d2 (d2 is out of A's gate)."""
+    pose, pose_cov = np.array([0.0, 0.0, 0.0]), np.zeros((3, 3))
+    r = 5.0
+    sd = np.diag([0.07**2, (0.07 / r) ** 2])  # about 0.07 m in every direction at 5 m
+    cov = np.eye(2) * 0.07**2
+    a = MapObject(id=0, mean=[r, 0.0], cov=cov, class_probs=[0.5, 0.5])
+    b = MapObject(id=1, mean=[r, 0.25], cov=cov, class_probs=[0.5, 0.5])
+    d1 = _det(h(np.array([r, 0.15]), pose), [1, 1], sd)
+    d2 = _det(h(np.array([r, 0.40]), pose), [1, 1], sd)
+    om = ObjectMap.from_objects(("x", "y"), [a, b])
+    # Independent check that the case is a trap for greedy nearest neighbour.
+    dist = {(i, j): np.linalg.norm(p - o.mean) for i, p in enumerate([(r, 0.15), (r, 0.40)])
+            for j, o in enumerate([a, b])}
+    assert dist[0, 1] < dist[0, 0] < dist[1, 1]
+    radius = np.sqrt(om.gate * 2 * 0.07**2)
+    assert dist[1, 0] > radius > dist[1, 1]
+    res = om.update([d1, d2], pose, pose_cov, time=1.0)
+    assert res.assignment == (0, 1) and res.created == () and res.updated == (0, 1)
+    assert associate([d2, d1], [a, b], pose, pose_cov,
+                     detector_model=om.detector_model).tolist() == [1, 0]
+
+
+def test_from_objects_counts_ids_after_the_max_and_rooms() -> None:
+    objs = [_obj(id=3), _obj(id=9, mean=[-5.0, 0.0])]
+    om = ObjectMap.from_objects(("a", "b"), objs)
+    assert om.next_id == 10 and [o.id for o in om.objects] == [3, 9]
+    res = om.update([_det([2.0, 0.0], [1.0, 0.0])], [20.0, 0.0, 0.0], np.zeros((3, 3)), time=0.0)
+    assert res.created == (10,)
+    out = om.assign_rooms({9: 2, 10: 1})
+    assert [o.room_id for o in out] == [0, 2, 1] and om[9].room_id == 2
+    with pytest.raises(ValueError, match="rooms names object id 42, which is not in the map"):
+        om.assign_rooms({3: 5, 42: 1})
+    assert om[3].room_id == 0  # nothing changed
+    with pytest.raises(ValueError, match=r"rooms\[3\] must be >= 0, got -1"):
+        om.assign_rooms({3: -1})
+    with pytest.raises(ValueError, match="objects\\[1\\].id must be unique, got duplicate id 3"):
+        ObjectMap.from_objects(("a", "b"), [_obj(id=3), _obj(id=3)])
+    with pytest.raises(ValueError, match=r"objects\[0\].class_probs must have length 3"):
+        ObjectMap.from_objects(("a", "b", "c"), [_obj()])
+    assert ObjectMap.from_objects(("a",), []).next_id == 0
+    assert 9 in om and 4 not in om
+    with pytest.raises(KeyError, match="object_id 4 is not in the map"):
+        om[4]
+
+
+def test_empty_frame_changes_nothing() -> None:
+    om, pose, pose_cov = _one_object_map()
+    before = om.objects
+    assert om.update([], pose, pose_cov, time=3.0) == ObjectMapUpdate(created=(), updated=(), assignment=())
+    assert om.objects == before
+
+
+def test_object_map_input_errors_leave_the_map_unchanged() -> None:
+    om, pose, pose_cov = _one_object_map()
+    before = om.objects
+    good = _det(h(np.array([4.0, 1.0]), pose), [1, 1, 1])
+    with pytest.raises(ValueError, match=r"detections\[1\].confidences must have length 3 .*got length 2"):
+        om.update([good, _det([2.0, 0.0], [0.5, 0.5])], pose, pose_cov, time=1.0)
+    with pytest.raises(ValueError, match=r"detections\[0\].range must be >= MIN_RANGE = 0.001 \[m\], got 0.0"):
+        om.update([_det([0.0, 0.0], [1, 1, 1]), good], pose, pose_cov, time=1.0)
+    with pytest.raises(TypeError, match=r"detections\[0\] must be a Detection"):
+        om.update([(2.0, 0.0)], pose, pose_cov, time=1.0)
+    with pytest.raises(TypeError, match="detections must be a sequence of Detection"):
+        om.update(good, pose, pose_cov, time=1.0)
+    with pytest.raises(ValueError, match="pose_mean must be finite"):
+        om.update([good], [np.nan, 0.0, 0.0], pose_cov, time=1.0)
+    with pytest.raises(ValueError, match="pose_cov must be positive semi-definite"):
+        om.update([good], pose, np.diag([1.0, -1.0, 0.0]), time=1.0)
+    with pytest.raises(ValueError, match="time must be finite, got nan"):
+        om.update([good], pose, pose_cov, time=float("nan"))
+    with pytest.raises(ValueError, match="range must be >= 0"):
+        _det([-1.0, 0.0], [1, 1, 1])
+    assert om.objects == before and om.next_id == 1
+
+
+def test_object_map_constructor_errors() -> None:
+    with pytest.raises(ValueError, match=r"classes must be unique, got duplicates \['a'\]"):
+        ObjectMap(("a", "b", "a"))
+    with pytest.raises(ValueError, match="classes must not be empty"):
+        ObjectMap(())
+    with pytest.raises(TypeError, match="classes must be a sequence of str"):
+        ObjectMap("abc")
+    with pytest.raises(ValueError, match="detector_model must have 2 classes"):
+        ObjectMap(("a", "b"), detector_model=DirichletDetectorModel.symmetric(3))
+    with pytest.raises(ValueError, match=r"gate_probability must lie in \(0, 1\), got 1.0"):
+        ObjectMap(("a",), gate_probability=1.0)
+    assert ObjectMap(["a", "b"]).classes == ("a", "b")
+    assert ObjectMap(["a", "b"]).detector_model == DirichletDetectorModel.symmetric(2)

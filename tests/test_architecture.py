@@ -1,0 +1,184 @@
+"""The package's shape: dependency direction, lazy heavy imports, survival without a numba cache."""
+
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parents[1] / "semsearch"
+
+CORE = "core"
+# Which layers each layer may import (DEVELOPERS.md, STYLE.md section 2).
+ALLOWED = {
+    CORE: {CORE},
+    "mapping": {CORE, "mapping"},
+    "prior": {CORE, "prior"},
+    "planning": {CORE, "mapping", "planning"},
+    "sim": {CORE, "mapping", "sim"},
+    "testing": {CORE, "mapping", "prior", "planning", "testing"},
+    "agent": {CORE, "mapping", "prior", "planning", "agent"},
+    "eval": {CORE, "mapping", "prior", "planning", "agent", "sim", "eval", "testing"},
+    "cli": {CORE, "mapping", "prior", "planning", "agent", "sim", "eval", "testing", "cli"},
+}
+LAYERS = set(ALLOWED) - {CORE}
+HEAVY = {"pgmpy", "matplotlib"}
+
+
+def layer_of(module: str) -> str:
+    """'semsearch.mapping.grid' -> 'mapping'; top-level helper modules are the core."""
+    parts = module.split(".")
+    if len(parts) < 2:
+        return CORE
+    name = parts[1]
+    return name if name in LAYERS else CORE
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PKG.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def imports_of(path: Path):
+    """(imported module, line, at module level) for every import in a file."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    mod = module_name(path)
+    package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+    top_level = {id(n) for n in tree.body}
+    # imports guarded by `if TYPE_CHECKING:` still count as edges
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, node.lineno, id(node) in top_level
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            yield target, node.lineno, id(node) in top_level
+            for alias in node.names:  # `from semsearch import mapping`
+                if target == "semsearch":
+                    yield f"semsearch.{alias.name}", node.lineno, id(node) in top_level
+
+
+def python_files():
+    return sorted(PKG.rglob("*.py"))
+
+
+def test_layers_are_known():
+    for path in python_files():
+        assert layer_of(module_name(path)) in ALLOWED
+
+
+@pytest.mark.parametrize("path", python_files(), ids=lambda p: str(p.relative_to(PKG.parent)))
+def test_dependency_direction(path):
+    src_layer = layer_of(module_name(path))
+    bad = []
+    for target, line, _ in imports_of(path):
+        if target == "semsearch" or not target.startswith("semsearch."):
+            continue
+        dst_layer = layer_of(target)
+        if dst_layer not in ALLOWED[src_layer]:
+            bad.append(f"line {line}: {src_layer} imports {target} ({dst_layer})")
+    assert not bad, f"{path.name} breaks the dependency direction:\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("path", python_files(), ids=lambda p: str(p.relative_to(PKG.parent)))
+def test_heavy_packages_are_imported_lazily(path):
+    eager = [
+        f"line {line}: {target}"
+        for target, line, top in imports_of(path)
+        if top and target.split(".")[0] in HEAVY
+    ]
+    assert not eager, f"{path.name} imports heavy packages at module level:\n" + "\n".join(eager)
+
+
+def test_the_checker_sees_a_bad_edge(tmp_path):
+    bad = PKG / "mapping" / "_arch_probe_do_not_commit.py"
+    bad.write_text("from semsearch.planning import solve\nimport pgmpy\n")
+    try:
+        edges = list(imports_of(bad))
+        assert ("semsearch.planning", 1, True) in edges
+        assert layer_of("semsearch.planning") not in ALLOWED["mapping"]
+        assert ("pgmpy", 2, True) in edges
+    finally:
+        bad.unlink()
+
+
+def _run(code: str, **env: str) -> subprocess.CompletedProcess[str]:
+    full_env = {**os.environ, **env}
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        env=full_env,
+        timeout=300,
+        cwd=PKG.parent,
+    )
+
+
+def test_import_semsearch_is_light():
+    out = _run(
+        """
+        import sys
+        import semsearch, semsearch.mapping, semsearch.prior, semsearch.planning
+        heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('pgmpy', 'matplotlib', 'torch'))
+        print(heavy)
+        assert not heavy, heavy
+        """
+    )
+    assert out.returncode == 0, out.stderr
+
+
+def test_package_imports_and_kernels_run_without_a_writable_numba_cache(tmp_path):
+    """A read-only install: numba finds no cache locator, semsearch still imports and runs."""
+    kernel_file = tmp_path / "probe_kernels.py"
+    kernel_file.write_text(
+        "from semsearch._jit import njit\n\n@njit\ndef twice(x):\n    return 2 * x\n"
+    )
+    out = _run(
+        f"""
+        import importlib, pkgutil, sys, warnings
+        import numba.core.caching as caching
+        impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+        impl._locator_classes = []   # no writable place for a cache anywhere
+        warnings.simplefilter("always")
+        with warnings.catch_warnings(record=True) as caught:
+            import semsearch
+            for m in pkgutil.walk_packages(semsearch.__path__, "semsearch."):
+                if m.name.split(".")[-1] in ("cli", "__main__"):
+                    continue
+                importlib.import_module(m.name)
+            sys.path.insert(0, {str(tmp_path)!r})
+            import probe_kernels
+            assert probe_kernels.twice(21) == 42
+        msgs = [str(w.message) for w in caught if "no writable cache" in str(w.message)]
+        assert len(msgs) == 1, msgs
+        print("ok")
+        """
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("ok")
+
+
+def test_numba_cache_error_other_than_locator_propagates(monkeypatch):
+    import numba
+
+    from semsearch import _jit
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("something else entirely")
+
+    monkeypatch.setattr(numba, "njit", lambda *a, **k: boom)
+    with pytest.raises(RuntimeError, match="something else"):
+        _jit.njit(lambda x: x)

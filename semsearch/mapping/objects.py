@@ -128,7 +128,7 @@ def _check_pose(pose_mean: Any, pose_cov: Any) -> tuple[_F, _F]:
 def _check_z(z: Any) -> _F:
     zz = as_float_array("z", z, (2,))
     if zz[0] < MIN_RANGE:
-        raise ValueError(f"z[0] (range) must be >= MIN_RANGE = {MIN_RANGE} [m], got {zz[0]!r}")
+        raise ValueError(f"z[0] (range) must be >= MIN_RANGE = {MIN_RANGE} [m], got {float(zz[0])!r}")
     return zz.copy()
 
 

@@ -7,14 +7,14 @@ maps. Same parameters (the defaults) for every map.
 Run from the project root::
 
     /work/venv/bin/python benchmarks/rooms_ipa.py [--data ../shared/data/ipa_room_maps]
-                                                  [--method morphological] [--wavefront]
+                                                  [--method morphological]
 
 Data (Bormann et al., ICRA 2016; ``../shared/data/README.md``): ``NAME.png`` is read as
 map_server does in trinary mode on the colour channels' mean (the luminance; the alpha
 channel is left out), 0.05 m/pixel. The ground truth ``NAME_gt_segmentation.png`` is read
-the same way and its free (white) pixels are labelled as 4-connected regions; regions below
-:data:`MIN_GT_ROOM_AREA` (specks between double wall lines and anti-aliased line ends) are
-dropped. Scores: :func:`semsearch.mapping.rooms.room_segmentation_scores` on the cells that
+by :func:`semsearch.mapping.rooms.gt_labels_from_image`: thresholded the same way, its free
+(white) pixels labelled as 4-connected regions, regions below :data:`MIN_GT_ROOM_AREA`
+(specks between double wall lines, anti-aliased line ends) dropped. Scores: :func:`semsearch.mapping.rooms.room_segmentation_scores` on the cells that
 are free in the map and inside a ground-truth room.
 """
 
@@ -27,10 +27,14 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage as ndi
 
 from semsearch.mapping.io import load_image_map
-from semsearch.mapping.rooms import ROOM_METHODS, room_segmentation_scores, segment_rooms
+from semsearch.mapping.rooms import (
+    ROOM_METHODS,
+    gt_labels_from_image,
+    room_segmentation_scores,
+    segment_rooms,
+)
 
 MAP_NAMES = (
     "Freiburg52_scan",
@@ -52,15 +56,10 @@ DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "ipa_ro
 def load_ipa_map(folder: Path, name: str) -> tuple[NDArray[np.int8], NDArray[np.int32]]:
     """The map ((H, W) int8, bottom row first) and its ground-truth room labels."""
     grid = load_image_map(folder / f"{name}.png", RESOLUTION, use_alpha=False)
-    gt_white = load_image_map(
-        folder / f"{name}_gt_segmentation.png", RESOLUTION, use_alpha=False
-    ).data == 0
-    gt, _ = ndi.label(gt_white)
-    area = np.bincount(gt.ravel())
-    keep = area * RESOLUTION**2 >= MIN_GT_ROOM_AREA
-    keep[0] = False
-    ids = np.cumsum(keep) * keep
-    return np.array(grid.data), ids[gt].astype(np.int32)
+    gt = gt_labels_from_image(
+        folder / f"{name}_gt_segmentation.png", RESOLUTION, min_room_area=MIN_GT_ROOM_AREA
+    )
+    return np.array(grid.data), gt
 
 
 def run(folder: Path, methods: list[str]) -> dict[str, tuple[float, float]]:

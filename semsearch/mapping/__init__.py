@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from semsearch.mapping.fused import FusedMap
+from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from semsearch.mapping.io import load_image_map, load_map, save_map
 from semsearch.mapping.objects import MapObject
 

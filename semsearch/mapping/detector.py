@@ -89,15 +89,36 @@ def _inverse_digamma(y: NDArray[np.float64], n_newton: int = 6) -> NDArray[np.fl
     return np.asarray(x, dtype=np.float64)
 
 
-def _fit_dirichlet(logp_mean: NDArray[np.float64], alpha0: NDArray[np.float64], max_iter: int,
-                   tol: float) -> tuple[NDArray[np.float64], bool]:
-    """Minka's fixed point psi(a_k) = psi(sum a) + mean log p_k; returns (alpha, converged)."""
+def _dirichlet_mean_loglik(alpha: NDArray[np.float64], logp_mean: NDArray[np.float64]) -> float:
+    """Mean log-likelihood of Dir(alpha) given the mean log-proportions."""
+    return float(gammaln(alpha.sum()) - gammaln(alpha).sum() + (alpha - 1.0) @ logp_mean)
+
+
+def _fit_dirichlet(
+    logp_mean: NDArray[np.float64], alpha0: NDArray[np.float64], max_iter: int, tol: float
+) -> tuple[NDArray[np.float64], bool]:
+    """Dirichlet MLE from mean log-proportions; returns (alpha, converged).
+
+    Newton steps on the (concave) log-likelihood, whose Hessian is diagonal plus rank one
+    (Minka 2000, section 1); whenever a step would leave alpha > 0 or lower the
+    likelihood, Minka's fixed point psi(a_k) = psi(sum a) + mean log p_k, which never
+    lowers it, is taken instead.
+    """
     alpha = alpha0
+    f = _dirichlet_mean_loglik(alpha, logp_mean)
     for _ in range(max_iter):
-        new = _inverse_digamma(digamma(alpha.sum()) + logp_mean)
+        total = alpha.sum()
+        grad = digamma(total) - digamma(alpha) + logp_mean
+        q = -polygamma(1, alpha)
+        b = np.sum(grad / q) / (1.0 / polygamma(1, total) + np.sum(1.0 / q))
+        new = alpha - (grad - b) / q
+        f_new = _dirichlet_mean_loglik(new, logp_mean) if np.all(new > 0.0) else -np.inf
+        if not f_new >= f:
+            new = _inverse_digamma(digamma(total) + logp_mean)
+            f_new = _dirichlet_mean_loglik(new, logp_mean)
         if np.max(np.abs(new - alpha) / alpha) < tol:
             return new, True
-        alpha = new
+        alpha, f = new, f_new
     return alpha, False
 
 
@@ -293,7 +314,7 @@ class DirichletDetectorModel:
             True class of each row, in [0, C). Every class needs at least two rows that
             are not all equal.
         max_iter : int
-            Maximum fixed-point iterations per class.
+            Maximum iterations per class.
         tol : float
             Stop when no alpha changes by more than this relative amount.
 
@@ -309,9 +330,11 @@ class DirichletDetectorModel:
 
         Notes
         -----
-        Per class, Minka's fixed-point iteration (T. Minka, "Estimating a Dirichlet
-        distribution", 2000): psi(alpha_k) = psi(sum_j alpha_j) + mean_n log L_nk, from a
-        moment-matching start.
+        Per class, the maximum of the Dirichlet log-likelihood (T. Minka, "Estimating a
+        Dirichlet distribution", 2000) from a moment-matching start: Newton steps (the
+        Hessian is diagonal plus rank one), falling back to Minka's fixed point
+        psi(alpha_k) = psi(sum_j alpha_j) + mean_n log L_nk whenever a Newton step would
+        not increase the likelihood.
 
         Examples
         --------
@@ -338,14 +361,14 @@ class DirichletDetectorModel:
         alphas = np.empty((n_cls, n_cls))
         for c in range(n_cls):
             rows = L[lab == c]
+            if n_cls == 1 and rows.shape[0] >= 1:
+                alphas[c] = 1.0  # one class: the likelihood does not depend on alpha
+                continue
             if rows.shape[0] < 2 or np.all(rows == rows[0]):
                 raise ValueError(
                     f"labels must give class {c} at least two distinct detector outputs, "
                     f"got {rows.shape[0]} rows"
                 )
-            if n_cls == 1:
-                alphas[c] = 1.0
-                continue
             mean = rows.mean(axis=0)
             second = (rows**2).mean(axis=0)
             var = second - mean**2

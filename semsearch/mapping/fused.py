@@ -20,7 +20,7 @@ import io
 import json
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -91,7 +91,7 @@ class FusedMap:
     grid: OccupancyGrid
     classes: tuple[str, ...]
     objects: tuple[MapObject, ...] = ()
-    rooms: NDArray[np.int32] = field(default=None)  # type: ignore[assignment]
+    rooms: NDArray[np.int32] = None  # type: ignore[assignment]
     stamp: float = 0.0
 
     def __post_init__(self) -> None:

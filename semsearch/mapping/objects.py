@@ -16,7 +16,7 @@ detections start new objects (:func:`init_object_position`).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -54,7 +54,7 @@ MIN_RANGE: float = 1e-3
 DEFAULT_GATE_PROBABILITY: float = 0.99
 """Probability mass of the chi-square (2 dof) validation gate of data association."""
 
-DEFAULT_MIN_CLASS_OVERLAP: float = 0.05
+DEFAULT_MIN_CLASS_OVERLAP: float = 1e-3
 """Smallest class overlap sum_c q(c) p(c) for a detection to match an object (see associate)."""
 
 _F = NDArray[np.float64]
@@ -405,6 +405,12 @@ class ObjectMapUpdate:
     assignment : tuple of int
         ``assignment[i]`` is the id of the object detection i was fused into (created or
         updated); one entry per detection.
+
+    Examples
+    --------
+    >>> res = ObjectMapUpdate(created=(4,), updated=(1,), assignment=(1, 4))
+    >>> dict(enumerate(res.assignment))
+    {0: 1, 1: 4}
     """
 
     created: tuple[int, ...]
@@ -416,10 +422,10 @@ class ObjectMapUpdate:
 
 
 def _check_detections(detections: Any, n_classes: int) -> list[Detection]:
-    if isinstance(detections, Detection) or not isinstance(detections, Sequence):
+    if isinstance(detections, (Detection, str, bytes)) or not isinstance(detections, Iterable):
         raise TypeError(f"detections must be a sequence of Detection, got {_short(detections)}")
     out = []
-    for i, d in enumerate(detections):
+    for i, d in enumerate(list(detections)):
         if not isinstance(d, Detection):
             raise TypeError(f"detections[{i}] must be a Detection, got {_short(d)}")
         if not (math.isfinite(d.range) and math.isfinite(d.bearing)):
@@ -547,10 +553,19 @@ def associate(
     * the class overlap sum_c q_i(c) p_j(c) is at least ``min_class_overlap``, where q_i
       is the detector model's posterior from a uniform prior and detection i alone, and
       p_j the object's class distribution: the probability that both name the same class
-      if they were independent. With an uninformative detector model q_i is near uniform
-      and the class gate seldom triggers; with a sharp one it keeps confidently different
-      classes apart;
+      if they were independent (C times it is the likelihood ratio of "detection i comes
+      from object j" against "from an object of uniformly unknown class"). With the
+      authors' nearly uninformative detector model q_i is near uniform and the class gate
+      never triggers; with a sharp one it keeps confidently different classes apart;
     * the object is at least :data:`MIN_RANGE` from the robot.
+
+    Both gates reject some true detections, which then start duplicate objects: the
+    spatial gate a fraction 1 - ``gate_probability`` of them, the class gate those whose
+    single-detection posterior gives the object's (certain) class less than
+    ``min_class_overlap``. The default 1e-3 is deliberately small: a hard class threshold
+    is fragile once an object's class belief is nearly certain (for a detector with
+    alphas = 1 + 4 I over 3 classes, overlap 0.05 would reject about 0.6 % of true
+    detections, 1e-3 about 0.02 %).
 
     The feasible pairs are then assigned jointly by ``scipy.optimize.linear_sum_assignment``
     on costs d2, infeasible pairs priced so high that the solution has the most feasible

@@ -6,11 +6,14 @@ Bormann, Jordan, Li, Hampp, Hägele, "Room Segmentation: Survey, Implementation,
 Analysis" (ICRA 2016) are implemented with scipy and scikit-image:
 
 ``"morphological"`` (default)
-    Erode the free space step by step (one cell per step, a disc: the Euclidean distance
-    transform thresholded at the step). Whenever a connected piece of the eroded space has
-    an area within ``[min_core_area, max_core_area]`` it becomes the core (seed) of a room
-    and is taken out; the rest is eroded further. Pieces smaller than ``min_core_area``
-    vanish (they can only shrink).
+    Erode the free space step by step (one cell per step, with a disc: the Euclidean
+    distance transform thresholded at the step). A connected piece of the eroded space
+    whose area falls within ``[min_core_area, max_core_area]`` becomes the core (seed) of a
+    room. ipa_room_segmentation takes it out at once (``split_cores=False``); by default
+    the piece is eroded further and, if it breaks into two or more pieces of at least
+    ``min_core_area`` each, those replace it (recursively). Without that, two small rooms
+    whose joint core is below ``max_core_area`` (a flat's bathroom and hall) are one room.
+    Pieces smaller than ``min_core_area`` vanish (they can only shrink).
 ``"distance"``
     Threshold the distance transform once, at the distance that gives the largest number of
     connected pieces with an area within ``[min_core_area, max_core_area]``; those pieces
@@ -31,6 +34,7 @@ the grid resolution [m/cell].
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,6 +47,7 @@ from semsearch._validation import check_finite_scalar, check_positive, readonly
 __all__ = [
     "ROOM_METHODS",
     "RoomTrack",
+    "gt_labels_from_image",
     "room_at",
     "room_segmentation_scores",
     "segment_rooms",
@@ -135,6 +140,7 @@ def segment_rooms(
     min_core_area: float | None = None,
     max_core_area: float | None = None,
     min_room_area: float = 1.0,
+    split_cores: bool = True,
 ) -> NDArray[np.int32]:
     """Segment the free space of a (partial) occupancy grid into rooms.
 
@@ -147,9 +153,10 @@ def segment_rooms(
         Cell side [m/cell], > 0; required for a plain array, and if given with an
         ``OccupancyGrid`` it must equal ``grid.resolution``.
     method : {"morphological", "distance"}
-        How room cores are found (module docstring). Default ``"morphological"``, the
-        better of the two on the ipa_room_segmentation maps
-        (``benchmarks/rooms_ipa.py``).
+        How room cores are found (module docstring). Default ``"morphological"``: on the
+        ten ipa maps both reach recall and precision above 0.95 (``benchmarks/rooms_ipa.py``),
+        and its decisions are local (a room's core depends on its own surroundings, not on
+        a threshold chosen for the whole map), which keeps rooms stable as the map grows.
     min_core_area, max_core_area : float, optional
         Area bounds of a room core, the eroded (morphological) or thresholded (distance)
         piece of free space that seeds a room [m²], > 0. Defaults per method
@@ -158,6 +165,9 @@ def segment_rooms(
     min_room_area : float
         A connected piece of free space that no core reaches becomes a room of its own when
         its area is at least this [m²], > 0; smaller pieces stay 0. Default 1.0.
+    split_cores : bool
+        ``"morphological"`` only: split a core that erodes into two or more pieces of at
+        least ``min_core_area`` (default True); False is ipa_room_segmentation's rule.
 
     Returns
     -------
@@ -168,8 +178,8 @@ def segment_rooms(
     Raises
     ------
     TypeError
-        If ``grid`` is neither grid-like nor an integer array, or ``resolution`` is missing
-        for a plain array.
+        If ``grid`` is neither grid-like nor an integer array, ``resolution`` is missing
+        for a plain array, or ``split_cores`` is not a bool.
     ValueError
         If ``grid`` has the wrong shape or values, ``method`` is unknown, or an area or
         the resolution is not > 0, or ``min_core_area >= max_core_area``.
@@ -180,7 +190,7 @@ def segment_rooms(
     the door-following watershed growth replaces ipa's plain wavefront growth (on the ipa
     maps it raises the precision; ``benchmarks/rooms_ipa.py``). Erosion by ``k`` cells is
     computed as the Euclidean distance transform thresholded at ``k``, so each step costs
-    one labelling of the pieces still larger than ``max_core_area``. Room numbers are not
+    one labelling of the pieces still in play, inside their bounding boxes. Room numbers are not
     stable as the map grows: pass successive results through :func:`track_rooms`.
 
     Examples
@@ -210,6 +220,8 @@ def segment_rooms(
             f"max_core_area={hi!r}"
         )
     min_room = check_positive("min_room_area", min_room_area, "m²")
+    if not isinstance(split_cores, (bool, np.bool_)):
+        raise TypeError(f"split_cores must be a bool, got {_short(split_cores)}")
 
     free = data == _FREE
     labels = np.zeros(data.shape, dtype=np.int32)
@@ -228,7 +240,7 @@ def segment_rooms(
     cell_area = res * res
     lo_cells, hi_cells = lo / cell_area, hi / cell_area
     if method == "morphological":
-        seeds = _morphological_cores(sub_free, dist, lo_cells, hi_cells)
+        seeds = _morphological_cores(sub_free, dist, lo_cells, hi_cells, bool(split_cores))
     else:
         seeds = _distance_cores(sub_free, dist, lo_cells, hi_cells)
     grown = _grow(seeds, sub_free, dist, min_room / cell_area)
@@ -236,49 +248,81 @@ def segment_rooms(
     return labels
 
 
-def _keep_in_range(
-    lab: NDArray[Any], n: int, lo: float, hi: float
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int64]]:
-    """Per label 0..n: core-sized, too large, and the pixel counts."""
+_Box = tuple[slice, slice]
+_Piece = tuple[_Box, NDArray[np.bool_]]
+_Region = tuple[_Box, NDArray[np.bool_], "_Piece | None"]
+
+
+def _pieces(
+    box: _Box, mask: NDArray[np.bool_], dist: NDArray[np.float64], step: int, lo: float
+) -> tuple[NDArray[np.int64], list[_Piece]]:
+    """The 8-connected pieces of ``mask`` eroded by ``step`` cells with at least ``lo`` cells.
+
+    Returns their areas [cells] and (bounding box in the full array, mask in that box).
+    """
+    lab, n = ndi.label(mask & (dist[box] > step), structure=_CONN8)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64), []
     area = np.bincount(lab.ravel(), minlength=n + 1)
-    area[0] = 0
-    ok = (area >= lo) & (area <= hi)
-    big = area > hi
-    return ok, big, area
+    keep = np.flatnonzero(area >= lo)
+    keep = keep[keep > 0]
+    if keep.size == 0:
+        return np.zeros(0, dtype=np.int64), []
+    pieces = []
+    objects = ndi.find_objects(lab)
+    for i in keep:
+        sl = objects[i - 1]
+        assert sl is not None  # every label 1..n occurs
+        sub = (
+            slice(box[0].start + sl[0].start, box[0].start + sl[0].stop),
+            slice(box[1].start + sl[1].start, box[1].start + sl[1].stop),
+        )
+        pieces.append((sub, lab[sl] == i))
+    return area[keep], pieces
 
 
 def _morphological_cores(
-    free: NDArray[np.bool_], dist: NDArray[np.float64], lo: float, hi: float
+    free: NDArray[np.bool_], dist: NDArray[np.float64], lo: float, hi: float, split: bool
 ) -> NDArray[np.int32]:
-    """Room cores by iterated erosion (areas in cells)."""
+    """Room cores by iterated erosion (areas in cells).
+
+    A piece of at most ``hi`` cells becomes a pending core; with ``split`` it is replaced by
+    its sub-pieces if later erosion breaks it into two or more pieces of at least ``lo``
+    cells each, and it is kept (at its pending extent) when it vanishes or only sheds
+    smaller bits. Without ``split`` a pending core is final at once (ipa's rule).
+    """
     seeds = np.zeros(free.shape, dtype=np.int32)
     n_seeds = 0
+
+    def settle(core: _Piece) -> None:
+        nonlocal n_seeds
+        n_seeds += 1
+        seeds[core[0]][core[1]] = n_seeds
+
     whole = (slice(0, free.shape[0]), slice(0, free.shape[1]))
-    regions: list[tuple[tuple[slice, slice], NDArray[np.bool_]]] = [(whole, free)]
+    # (box, mask, pending core or None while the piece is larger than ``hi``)
+    regions: list[_Region] = [(whole, free, None)]
     step = 0
     while regions:
         step += 1
-        nxt: list[tuple[tuple[slice, slice], NDArray[np.bool_]]] = []
-        for box, mask in regions:
-            eroded = mask & (dist[box] > step)
-            lab, n = ndi.label(eroded, structure=_CONN8)
-            if n == 0:
+        nxt: list[_Region] = []
+        for box, mask, pending in regions:
+            area, pieces = _pieces(box, mask, dist, step, lo)
+            if pending is None:
+                for a, piece in zip(area, pieces):
+                    if a > hi:
+                        nxt.append((*piece, None))
+                    elif split:
+                        nxt.append((*piece, piece))
+                    else:
+                        settle(piece)
                 continue
-            ok, big, _ = _keep_in_range(lab, n, lo, hi)
-            if ok.any():
-                ids = np.cumsum(ok, dtype=np.int64).astype(np.int32) + n_seeds
-                ids[~ok] = 0
-                sel = ok[lab]
-                seeds[box][sel] = ids[lab[sel]]
-                n_seeds += int(ok.sum())
-            if big.any():
-                for i, sl in enumerate(ndi.find_objects(lab), start=1):
-                    if sl is not None and big[i]:
-                        sub = (
-                            slice(box[0].start + sl[0].start, box[0].start + sl[0].stop),
-                            slice(box[1].start + sl[1].start, box[1].start + sl[1].stop),
-                        )
-                        nxt.append((sub, lab[sl] == i))
+            if not pieces:
+                settle(pending)
+            elif len(pieces) == 1:
+                nxt.append((*pieces[0], pending))
+            else:
+                nxt.extend((*piece, piece) for piece in pieces)
         regions = nxt
     return seeds
 
@@ -288,27 +332,18 @@ def _distance_cores(
 ) -> NDArray[np.int32]:
     """Room cores from the best single threshold of the distance transform (cells)."""
     whole = (slice(0, free.shape[0]), slice(0, free.shape[1]))
-    regions: list[tuple[tuple[slice, slice], NDArray[np.bool_]]] = [(whole, free)]
+    regions: list[_Piece] = [(whole, free)]
     best_step, best_count = 0, 0
     step = 0
     while regions:
         step += 1
         count = 0
-        nxt: list[tuple[tuple[slice, slice], NDArray[np.bool_]]] = []
+        nxt: list[_Piece] = []
         for box, mask in regions:
-            lab, n = ndi.label(mask & (dist[box] > step), structure=_CONN8)
-            if n == 0:
-                continue
-            ok, big, _ = _keep_in_range(lab, n, lo, hi)
-            count += int(ok.sum())
             # Pieces below ``lo`` only shrink; the others may still split into cores.
-            for i, sl in enumerate(ndi.find_objects(lab), start=1):
-                if sl is not None and (ok[i] or big[i]):
-                    sub = (
-                        slice(box[0].start + sl[0].start, box[0].start + sl[0].stop),
-                        slice(box[1].start + sl[1].start, box[1].start + sl[1].stop),
-                    )
-                    nxt.append((sub, lab[sl] == i))
+            area, pieces = _pieces(box, mask, dist, step, lo)
+            count += int(np.count_nonzero(area <= hi))
+            nxt.extend(pieces)
         # ipa scans thresholds downwards and keeps a strictly better count: ties go high.
         if count >= best_count and count > 0:
             best_step, best_count = step, count
@@ -317,7 +352,9 @@ def _distance_cores(
     if best_count == 0:
         return seeds
     lab, n = ndi.label(free & (dist > best_step), structure=_CONN8)
-    ok, _, _ = _keep_in_range(lab, n, lo, hi)
+    area = np.bincount(lab.ravel(), minlength=n + 1)
+    ok = (area >= lo) & (area <= hi)
+    ok[0] = False
     ids = np.cumsum(ok, dtype=np.int64).astype(np.int32)
     ids[~ok] = 0
     return ids[lab]
@@ -437,6 +474,59 @@ def room_segmentation_scores(
     s_area = np.bincount(s_idx, minlength=len(s_ids))
     precision = float(np.mean(best_s[seg_cols] / s_area[seg_cols]))
     return recall, precision
+
+
+def gt_labels_from_image(
+    path: str | os.PathLike[str],
+    resolution: float = 0.05,
+    *,
+    min_room_area: float = 1.0,
+) -> NDArray[np.int32]:
+    """Ground-truth room labels from an ipa_room_segmentation ``*_gt_segmentation.png``.
+
+    The image shows the rooms white, separated by black lines. Its pixels are thresholded
+    as map_server does on the colour channels' mean (trinary mode, ``free_thresh`` 0.196,
+    no alpha: :func:`semsearch.mapping.io.load_image_map` with ``use_alpha=False``), the
+    free (white) pixels are labelled as 4-connected regions, and regions smaller than
+    ``min_room_area`` (specks between double wall lines, anti-aliased line ends) are
+    dropped.
+
+    Parameters
+    ----------
+    path : path
+        The ground-truth image (PNG/PGM).
+    resolution : float
+        [m/pixel], > 0; 0.05 for the ipa maps.
+    min_room_area : float
+        Smallest kept region [m²], > 0.
+
+    Returns
+    -------
+    gt_labels : (H, W) ndarray of int32
+        Rooms ``1..n`` in raster order of the flipped image, 0 elsewhere; bottom row first,
+        like the map loaded with :func:`~semsearch.mapping.io.load_image_map`.
+
+    Raises
+    ------
+    ValueError
+        If the file is missing or unreadable, or a parameter is not > 0.
+
+    Notes
+    -----
+    Data of Bormann et al. (ICRA 2016), ``ipa320/ipa_coverage_planning``.
+    """
+    from semsearch.mapping.io import load_image_map
+
+    res = check_positive("resolution", resolution, "m")
+    min_area = check_positive("min_room_area", min_room_area, "m²")
+    white = load_image_map(path, res, use_alpha=False).data == _FREE
+    lab, n = ndi.label(white, structure=_CONN4)
+    area = np.bincount(lab.ravel(), minlength=n + 1)
+    keep = area >= min_area / (res * res)
+    keep[0] = False
+    ids = np.cumsum(keep, dtype=np.int64).astype(np.int32)
+    ids[~keep] = 0
+    return ids[lab]
 
 
 # -- stable IDs -----------------------------------------------------------------------------
@@ -567,7 +657,7 @@ def track_rooms(
                 order = np.lexsort((pa, pb, -overlap))
                 used_new: set[int] = set()
                 used_old: set[int] = set()
-                pos = np.searchsorted(new_ids, pa)
+                pos = np.asarray(np.searchsorted(new_ids, pa), dtype=np.intp)
                 for k in order:
                     ia, ib = int(pa[k]), int(pb[k])
                     if ia in used_new or ib in used_old:

@@ -65,7 +65,7 @@ def build_transitions(free, index, rr, cc, dr, dc, slip, next_state, prob):
 
 
 @njit
-def predecessor_csr(next_state, prob, terminal, indptr, indices):
+def predecessor_csr(next_state, prob, nbr, structured, terminal, indptr, indices):
     """Reverse graph in CSR form: ``indices[indptr[u]:indptr[u+1]]`` are the distinct
     non-terminal states ``p`` with a positive-probability transition ``p -> u``.
 
@@ -74,31 +74,40 @@ def predecessor_csr(next_state, prob, terminal, indptr, indices):
     n_states, n_act, n_out = next_state.shape
     indptr[:] = 0
     seen = np.full(n_states, -1, np.int64)
-    for p in range(n_states):
-        if terminal[p]:
-            continue
-        for a in range(n_act):
-            for k in range(n_out):
-                if prob[p, a, k] > 0.0:
-                    u = next_state[p, a, k]
+    fill = np.zeros(n_states, np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for u in range(n_states):
+                indptr[u + 1] += indptr[u]
+            fill[:] = indptr[:-1]
+            seen[:] = -1
+        for p in range(n_states):
+            if terminal[p]:
+                continue
+            if structured:
+                # the successors of p are its 8 intended moves (every action's outcome 0,
+                # or, with p0 == 0, its slips, which are the same 8 moves)
+                for j in range(8):
+                    u = nbr[p, j]
                     if seen[u] != p:
                         seen[u] = p
-                        indptr[u + 1] += 1
-    for u in range(n_states):
-        indptr[u + 1] += indptr[u]
-    fill = indptr[:-1].copy()
-    seen[:] = -1
-    for p in range(n_states):
-        if terminal[p]:
-            continue
-        for a in range(n_act):
-            for k in range(n_out):
-                if prob[p, a, k] > 0.0:
-                    u = next_state[p, a, k]
-                    if seen[u] != p:
-                        seen[u] = p
-                        indices[fill[u]] = p
-                        fill[u] += 1
+                        if sweep == 0:
+                            indptr[u + 1] += 1
+                        else:
+                            indices[fill[u]] = p
+                            fill[u] += 1
+                continue
+            for a in range(n_act):
+                for k in range(n_out):
+                    if prob[p, a, k] > 0.0:
+                        u = next_state[p, a, k]
+                        if seen[u] != p:
+                            seen[u] = p
+                            if sweep == 0:
+                                indptr[u + 1] += 1
+                            else:
+                                indices[fill[u]] = p
+                                fill[u] += 1
     return indptr[n_states]
 
 
@@ -209,49 +218,64 @@ def relaxation_bound(indptr, indices, terminal, src, gamma, start, margin, out):
 
 
 @njit
+def _arrival(n, reward, terminal, gamma, values):
+    """What arriving in state ``n`` is worth: ``reward[n] + gamma * values[n]`` unless
+    ``n`` is terminal."""
+    if terminal[n]:
+        return reward[n]
+    return reward[n] + gamma * values[n]
+
+
+@njit
+def _best_structured(s, nbr, p0, p1, reward, terminal, gamma, values):
+    """:func:`best_action` on the slip structure (8 gathers)."""
+    best = -np.inf
+    worst = np.inf
+    best_a = 0
+    for a in range(8):
+        q = p0 * _arrival(nbr[s, a], reward, terminal, gamma, values) + p1 * (
+            _arrival(nbr[s, (a + 7) % 8], reward, terminal, gamma, values)
+            + _arrival(nbr[s, (a + 1) % 8], reward, terminal, gamma, values))
+        if q > best:
+            best = q
+            best_a = a
+        if q < worst:
+            worst = q
+    return best, best_a, worst
+
+
+@njit
+def _best_tensor(s, next_state, prob, reward, terminal, gamma, values):
+    """:func:`best_action` on the general tensor (24 gathers)."""
+    best = -np.inf
+    worst = np.inf
+    best_a = 0
+    n_act = next_state.shape[1]
+    n_out = next_state.shape[2]
+    for a in range(n_act):
+        q = 0.0
+        for k in range(n_out):
+            p = prob[s, a, k]
+            if p != 0.0:
+                q += p * _arrival(next_state[s, a, k], reward, terminal, gamma, values)
+        if q > best:
+            best = q
+            best_a = a
+        if q < worst:
+            worst = q
+    return best, best_a, worst
+
+
+@njit(inline="always")
 def best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma, values):
     """Bellman backup of state ``s``: ``(max_a Q, argmax_a Q, min_a Q)``.
 
     ``Q(s, a) = sum_k prob * (reward[s'] + gamma * values[s'] * (not terminal[s']))``;
     ties go to the lowest action index.
     """
-    best = -np.inf
-    worst = np.inf
-    best_a = 0
     if structured:
-        u = np.empty(8)
-        for j in range(8):
-            n = nbr[s, j]
-            if terminal[n]:
-                u[j] = reward[n]
-            else:
-                u[j] = reward[n] + gamma * values[n]
-        for a in range(8):
-            q = p0 * u[a] + p1 * (u[(a + 7) % 8] + u[(a + 1) % 8])
-            if q > best:
-                best = q
-                best_a = a
-            if q < worst:
-                worst = q
-    else:
-        n_act = next_state.shape[1]
-        n_out = next_state.shape[2]
-        for a in range(n_act):
-            q = 0.0
-            for k in range(n_out):
-                p = prob[s, a, k]
-                if p != 0.0:
-                    n = next_state[s, a, k]
-                    if terminal[n]:
-                        q += p * reward[n]
-                    else:
-                        q += p * (reward[n] + gamma * values[n])
-            if q > best:
-                best = q
-                best_a = a
-            if q < worst:
-                worst = q
-    return best, best_a, worst
+        return _best_structured(s, nbr, p0, p1, reward, terminal, gamma, values)
+    return _best_tensor(s, next_state, prob, reward, terminal, gamma, values)
 
 
 @njit

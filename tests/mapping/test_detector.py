@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from scipy import stats
+from scipy import optimize, stats
 
 from semsearch.mapping.detector import (
     CONFIDENCE_FLOOR,
@@ -93,6 +93,24 @@ def test_fit_recovers_known_alphas() -> None:
     ll_fit = np.mean([fitted.log_likelihood(x)[1] for x in Lt])
     ll_true = np.mean([truth.log_likelihood(x)[1] for x in Lt])
     assert abs(ll_fit - ll_true) < 0.05
+
+
+def test_fit_is_the_maximum_of_the_likelihood() -> None:
+    """Against a generic optimiser of the summed scipy Dirichlet log-pdf (independent MLE)."""
+    rng = np.random.default_rng(8)
+    truth = DirichletDetectorModel(alphas=_alphas3())
+    L = truth.sample(2, rng=rng, size=150)
+    L = np.vstack([L, truth.sample(0, rng=rng, size=5), truth.sample(1, rng=rng, size=5)])
+    labels = np.repeat([2, 0, 1], [150, 5, 5])
+    fitted = DirichletDetectorModel.fit(L, labels)
+
+    def nll(log_a: np.ndarray) -> float:
+        return -float(np.sum(stats.dirichlet.logpdf(L[:150].T, np.exp(log_a))))  # (C, N) input
+
+    best = optimize.minimize(nll, np.zeros(3), method="Nelder-Mead",
+                             options={"xatol": 1e-9, "fatol": 1e-12, "maxiter": 20000})
+    np.testing.assert_allclose(fitted.alphas[2], np.exp(best.x), rtol=1e-4)
+    assert nll(np.log(fitted.alphas[2])) <= best.fun + 1e-8
 
 
 def test_fit_of_a_symmetric_detector() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 import pytest
@@ -243,10 +244,15 @@ def test_position_errors() -> None:
 # --------------------------------------------------------------------------- MapObject
 
 
-def _obj(**kw) -> MapObject:
-    base = dict(id=0, mean=[1.0, 2.0], cov=np.eye(2) * 0.01, class_probs=[0.25, 0.75])
+def _mo(**kw: Any) -> MapObject:
+    """A MapObject from lists (its constructor takes array_like; the fields are typed as arrays)."""
+    return MapObject(**kw)
+
+
+def _obj(**kw: Any) -> MapObject:
+    base: dict[str, Any] = dict(id=0, mean=[1.0, 2.0], cov=np.eye(2) * 0.01, class_probs=[0.25, 0.75])
     base.update(kw)
-    return MapObject(**base)
+    return _mo(**base)
 
 
 def test_map_object_stores_readonly_copies() -> None:
@@ -305,8 +311,10 @@ def _det(z, conf, sd=SD) -> Detection:
 
 def test_two_objects_tracked_from_a_moving_noisy_pose() -> None:
     rng = np.random.default_rng(42)
-    model = DirichletDetectorModel(alphas=np.ones((3, 3)) + 4.0 * np.eye(3))
-    om = ObjectMap(("chair", "towel", "tv"), detector_model=model)
+    model = DirichletDetectorModel(alphas=np.ones((3, 3)) + 9.0 * np.eye(3))
+    # Both gates reject a fraction of true detections (which then start duplicates): here
+    # about 1e-5 (spatial, at 0.99999) + 1.5e-5 (class) per detection, 300 detections.
+    om = ObjectMap(("chair", "towel", "tv"), detector_model=model, gate_probability=0.99999)
     truth = np.array([[3.0, 1.0], [-2.0, 4.0]])
     classes = [0, 2]
     pose_cov = np.diag([0.03**2, 0.03**2, 0.01**2])
@@ -319,15 +327,18 @@ def test_two_objects_tracked_from_a_moving_noisy_pose() -> None:
         for m, c in zip(truth, classes):
             z = h(m, true_pose) + np.linalg.cholesky(SD) @ rng.standard_normal(2)
             dets.append(_det([z[0], wrap(z[1])], model.sample(c, rng=rng)))
-        order = rng.permutation(2)  # detection order must not matter
+        order = list(rng.permutation(2))  # detection order must not matter
         res = om.update([dets[i] for i in order], est_pose, pose_cov, time=float(k))
+        ids = [res.assignment[order.index(i)] for i in range(2)]  # object id of truth i
         if k == 0:
             assert res.created == (0, 1)
+            first_ids = ids
         else:
             assert res.created == () and sorted(res.updated) == [0, 1]
-            assert [res.assignment[list(order).index(i)] for i in range(2)] == [0, 1]
+            assert ids == first_ids
     assert len(om) == 2
-    for o, m, c in zip(om.objects, truth, classes):
+    for oid, m, c in zip(first_ids, truth, classes):
+        o = om[oid]
         assert np.linalg.norm(o.mean - m) < 0.03
         assert mahalanobis(o.mean - m, o.cov) < np.sqrt(chi2.ppf(0.999, 2))  # consistent
         assert o.most_likely_class == c and o.class_probs[c] > 0.999
@@ -336,7 +347,7 @@ def test_two_objects_tracked_from_a_moving_noisy_pose() -> None:
 
 def _one_object_map(**kw) -> tuple[ObjectMap, np.ndarray, np.ndarray]:
     """A map with one object at (4, 1); the robot at pose (0.5, 0.2, 0.3)."""
-    o = MapObject(id=0, mean=[4.0, 1.0], cov=[[0.02, 0.004], [0.004, 0.01]], class_probs=[0.5, 0.3, 0.2])
+    o = _mo(id=0, mean=[4.0, 1.0], cov=[[0.02, 0.004], [0.004, 0.01]], class_probs=[0.5, 0.3, 0.2])
     om = ObjectMap.from_objects(("a", "b", "c"), [o], **kw)
     pose = np.array([0.5, 0.2, 0.3])
     pose_cov = np.array([[0.004, 0.001, 0.0], [0.001, 0.003, 0.0], [0.0, 0.0, 0.0]])
@@ -371,13 +382,13 @@ def test_gate_is_chi_square_on_the_full_innovation_covariance(factor, updated) -
 
 def test_class_compatibility_gate() -> None:
     sharp = DirichletDetectorModel(alphas=np.ones((3, 3)) + 20 * np.eye(3))
-    o = MapObject(id=4, mean=[4.0, 1.0], cov=np.eye(2) * 0.01, class_probs=[0.98, 0.01, 0.01])
+    o = _mo(id=4, mean=[4.0, 1.0], cov=np.eye(2) * 0.01, class_probs=[0.9998, 1e-4, 1e-4])
     pose, pose_cov = np.array([0.0, 0.0, 0.0]), np.zeros((3, 3))
     z = h(np.array([4.0, 1.0]), pose)
     det = _det(z, [0.01, 0.98, 0.01])  # confidently class 1 at the object's exact position
     q = sharp.update(np.full(3, 1 / 3), det.confidences)
     overlap = q @ o.class_probs
-    assert overlap < 0.05
+    assert overlap < 1e-3
     strict = ObjectMap.from_objects(("a", "b", "c"), [o], detector_model=sharp)
     assert strict.update([det], pose, pose_cov, time=0.0).created == (5,)
     lax = ObjectMap.from_objects(("a", "b", "c"), [o], detector_model=sharp, min_class_overlap=0.0)
@@ -395,8 +406,8 @@ def test_joint_assignment_beats_greedy_nearest_neighbour() -> None:
     r = 5.0
     sd = np.diag([0.07**2, (0.07 / r) ** 2])  # about 0.07 m in every direction at 5 m
     cov = np.eye(2) * 0.07**2
-    a = MapObject(id=0, mean=[r, 0.0], cov=cov, class_probs=[0.5, 0.5])
-    b = MapObject(id=1, mean=[r, 0.25], cov=cov, class_probs=[0.5, 0.5])
+    a = _mo(id=0, mean=[r, 0.0], cov=cov, class_probs=[0.5, 0.5])
+    b = _mo(id=1, mean=[r, 0.25], cov=cov, class_probs=[0.5, 0.5])
     d1 = _det(h(np.array([r, 0.15]), pose), [1, 1], sd)
     d2 = _det(h(np.array([r, 0.40]), pose), [1, 1], sd)
     om = ObjectMap.from_objects(("x", "y"), [a, b])
@@ -451,9 +462,9 @@ def test_object_map_input_errors_leave_the_map_unchanged() -> None:
     with pytest.raises(ValueError, match=r"detections\[0\].range must be >= MIN_RANGE = 0.001 \[m\], got 0.0"):
         om.update([_det([0.0, 0.0], [1, 1, 1]), good], pose, pose_cov, time=1.0)
     with pytest.raises(TypeError, match=r"detections\[0\] must be a Detection"):
-        om.update([(2.0, 0.0)], pose, pose_cov, time=1.0)
+        om.update([(2.0, 0.0)], pose, pose_cov, time=1.0)  # type: ignore[list-item]
     with pytest.raises(TypeError, match="detections must be a sequence of Detection"):
-        om.update(good, pose, pose_cov, time=1.0)
+        om.update(good, pose, pose_cov, time=1.0)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="pose_mean must be finite"):
         om.update([good], [np.nan, 0.0, 0.0], pose_cov, time=1.0)
     with pytest.raises(ValueError, match="pose_cov must be positive semi-definite"):
@@ -478,3 +489,12 @@ def test_object_map_constructor_errors() -> None:
         ObjectMap(("a",), gate_probability=1.0)
     assert ObjectMap(["a", "b"]).classes == ("a", "b")
     assert ObjectMap(["a", "b"]).detector_model == DirichletDetectorModel.symmetric(2)
+
+
+def test_association_wraps_the_bearing_residual() -> None:
+    """An object behind the robot (bearing near pi) matches a detection at bearing near -pi."""
+    o = _mo(id=0, mean=[-3.0, 0.01], cov=np.eye(2) * 0.01, class_probs=[1.0])
+    om = ObjectMap.from_objects(("a",), [o])
+    res = om.update([_det([3.0, -np.pi + 0.01], [1.0])], [0.0, 0.0, 0.0], np.zeros((3, 3)), time=0.0)
+    assert res.updated == (0,)
+    assert np.linalg.norm(om[0].mean - [-3.0, 0.0]) < 0.05

@@ -53,8 +53,14 @@ def imports_of(path: Path):
     mod = module_name(path)
     package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
     top_level = {id(n) for n in tree.body}
-    # imports guarded by `if TYPE_CHECKING:` still count as edges
+    # Imports under `if TYPE_CHECKING:` are annotations only, never run: not an edge.
+    typing_only = set()
     for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            typing_only.update(id(n) for stmt in node.body for n in ast.walk(stmt))
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name, node.lineno, id(node) in top_level

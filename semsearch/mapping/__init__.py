@@ -2,19 +2,53 @@
 
 from __future__ import annotations
 
+from semsearch.mapping.detector import CONFIDENCE_FLOOR, DirichletDetectorModel, normalise_confidences
 from semsearch.mapping.fused import FusedMap
 from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from semsearch.mapping.io import load_image_map, load_map, save_map
-from semsearch.mapping.objects import MapObject
+from semsearch.mapping.objects import (
+    MIN_RANGE,
+    MapObject,
+    ObjectMap,
+    ObjectMapUpdate,
+    associate,
+    init_object_position,
+    update_object_position,
+)
+from semsearch.mapping.rooms import (
+    ROOM_METHODS,
+    RoomTrack,
+    gt_labels_from_image,
+    room_at,
+    room_segmentation_scores,
+    segment_rooms,
+    track_rooms,
+)
 
 __all__ = [
+    "CONFIDENCE_FLOOR",
     "FREE",
+    "MIN_RANGE",
     "OCCUPIED",
+    "ROOM_METHODS",
     "UNKNOWN",
+    "DirichletDetectorModel",
     "FusedMap",
     "MapObject",
+    "ObjectMap",
+    "ObjectMapUpdate",
     "OccupancyGrid",
+    "RoomTrack",
+    "associate",
+    "gt_labels_from_image",
+    "init_object_position",
     "load_image_map",
     "load_map",
+    "normalise_confidences",
+    "room_at",
+    "room_segmentation_scores",
     "save_map",
+    "segment_rooms",
+    "track_rooms",
+    "update_object_position",
 ]

@@ -9,8 +9,11 @@ N(mu_p, Sigma_p) updates both (:func:`update_object_position` and
     h(m, x) = ( |m - x_xy| , atan2(m_y - y, m_x - x) - yaw ),
 
 x, y [m] in the world frame and yaw counter-clockwise from +x [rad]. The detections of one
-frame are associated with the map objects jointly (:func:`associate`); unassigned
-detections start new objects (:func:`init_object_position`).
+frame are associated with the map objects jointly (:func:`associate`) with two gates: a
+detection inside the (narrow) validation gate of an object is fused into it, one outside the
+(wide) new-object gate of every class-compatible object starts a new object
+(:func:`init_object_position`), and one in between is discarded as ambiguous. After each
+frame, :class:`ObjectMap` merges objects that have become statistically indistinguishable.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from semsearch.types import Detection
 __all__ = [
     "DEFAULT_GATE_PROBABILITY",
     "DEFAULT_MIN_CLASS_OVERLAP",
+    "DEFAULT_NEW_OBJECT_GATE_PROBABILITY",
     "MIN_RANGE",
     "MapObject",
     "ObjectMap",
@@ -54,10 +58,19 @@ MIN_RANGE: float = 1e-3
 DEFAULT_GATE_PROBABILITY: float = 0.99
 """Probability mass of the chi-square (2 dof) validation gate of data association."""
 
+DEFAULT_NEW_OBJECT_GATE_PROBABILITY: float = 0.99999
+"""Probability mass of the chi-square (2 dof) gate outside which a detection starts a new object."""
+
 DEFAULT_MIN_CLASS_OVERLAP: float = 1e-3
 """Smallest class overlap sum_c q(c) p(c) for a detection to match an object (see associate)."""
 
 _F = NDArray[np.float64]
+
+_NEW = -1
+"""associate's code for "starts a new object"."""
+
+_DISCARDED = -2
+"""associate's code for "ambiguous: discarded"."""
 
 
 # --------------------------------------------------------------------------- kernels (numpy)
@@ -105,6 +118,30 @@ def _init(pose_mean: _F, pose_cov: _F, z: _F, meas_cov: _F) -> tuple[_F, _F]:
     j_x = np.array([[1.0, 0.0, -r * s], [0.0, 1.0, r * c]])
     cov = j_z @ meas_cov @ j_z.T + j_x @ pose_cov @ j_x.T
     return mean, 0.5 * (cov + cov.T)
+
+
+def _fuse(mean_a: _F, cov_a: _F, mean_b: _F, cov_b: _F) -> tuple[_F, _F]:
+    """Product of two Gaussians N(mean_a, cov_a) N(mean_b, cov_b), renormalised (no checks).
+
+    cov = (cov_a^-1 + cov_b^-1)^-1 = cov_a (cov_a + cov_b)^-1 cov_b and
+    mean = mean_a + cov_a (cov_a + cov_b)^-1 (mean_b - mean_a): no inverse of either input.
+    """
+    gain = np.linalg.solve(cov_a + cov_b, cov_a).T  # cov_a (cov_a + cov_b)^-1
+    mean = mean_a + gain @ (mean_b - mean_a)
+    cov = gain @ cov_b
+    return mean, 0.5 * (cov + cov.T)
+
+
+def _fuse_class_probs(p_a: _F, p_b: _F) -> _F | None:
+    """Normalised p_a p_b / uniform (= normalised p_a p_b); None if the supports are disjoint."""
+    with np.errstate(divide="ignore"):
+        log_p = np.log(p_a) + np.log(p_b)
+    top = float(np.max(log_p))
+    if not math.isfinite(top):
+        return None
+    p = np.exp(log_p - top)
+    out: _F = p / p.sum()
+    return out
 
 
 # --------------------------------------------------------------------------- validation
@@ -404,18 +441,34 @@ class ObjectMapUpdate:
         Ids of the existing objects updated by this frame, in detection order.
     assignment : tuple of int
         ``assignment[i]`` is the id of the object detection i was fused into (created or
-        updated); one entry per detection.
+        updated), or -1 if detection i was discarded as ambiguous (see :func:`associate`);
+        one entry per detection.
+    discarded : tuple of int
+        Indices (into the frame's detections, increasing) of the detections discarded as
+        ambiguous: inside the new-object gate of some object but assigned to none.
+    merged : tuple of (int, int)
+        ``(kept, removed)`` per merge of two objects after the association, in the order
+        they were done; ``removed`` is no longer in the map and its belief is fused into
+        ``kept`` (the lower id).
+
+    Notes
+    -----
+    All ids in ``created``, ``updated`` and ``assignment`` are those after the merges, so
+    each is in the map when :meth:`ObjectMap.update` returns: an updated object merged
+    into an older one is reported under the older (kept) id.
 
     Examples
     --------
-    >>> res = ObjectMapUpdate(created=(4,), updated=(1,), assignment=(1, 4))
-    >>> dict(enumerate(res.assignment))
-    {0: 1, 1: 4}
+    >>> res = ObjectMapUpdate(created=(4,), updated=(1,), assignment=(1, -1, 4), discarded=(1,))
+    >>> dict(enumerate(res.assignment)), res.merged
+    ({0: 1, 1: -1, 2: 4}, ())
     """
 
     created: tuple[int, ...]
     updated: tuple[int, ...]
     assignment: tuple[int, ...]
+    discarded: tuple[int, ...] = ()
+    merged: tuple[tuple[int, int], ...] = ()
 
 
 # --------------------------------------------------------------------------- association
@@ -450,9 +503,27 @@ def _check_detections(detections: Any, n_classes: int) -> list[Detection]:
     return out
 
 
-def _gate(gate_probability: float) -> float:
+def _gate_probabilities(
+    gate_probability: float, new_object_gate_probability: float | None
+) -> tuple[float, float]:
+    """Validated (gate_probability, new_object_gate_probability); None = the default, raised
+    to gate_probability if that is wider."""
     p = check_probability("gate_probability", gate_probability, open_low=True, open_high=True)
-    return float(chi2.ppf(p, df=2))
+    if new_object_gate_probability is None:
+        return p, max(p, DEFAULT_NEW_OBJECT_GATE_PROBABILITY)
+    q = check_probability("new_object_gate_probability", new_object_gate_probability,
+                          open_low=True, open_high=True)
+    if q < p:
+        raise ValueError(
+            f"new_object_gate_probability must be >= gate_probability, got "
+            f"new_object_gate_probability={q!r} < gate_probability={p!r}"
+        )
+    return p, q
+
+
+def _chi2_2dof(probability: float) -> float:
+    """chi2.ppf(probability, df=2) = -2 log(1 - probability)."""
+    return float(chi2.ppf(probability, df=2))
 
 
 def _associate(
@@ -462,11 +533,12 @@ def _associate(
     pose_cov: _F,
     model: DirichletDetectorModel,
     gate: float,
+    new_gate: float,
     min_class_overlap: float,
 ) -> NDArray[np.intp]:
-    """Object index per detection (-1 = none), validated inputs."""
+    """Object index per detection (_NEW = -1, _DISCARDED = -2), validated inputs."""
     n_det, n_obj = len(dets), len(objects)
-    out = np.full(n_det, -1, dtype=np.intp)
+    out = np.full(n_det, _NEW, dtype=np.intp)
     if n_det == 0 or n_obj == 0:
         return out
     means = np.array([o.mean for o in objects])
@@ -496,14 +568,16 @@ def _associate(
     uniform = np.full(model.n_classes, 1.0 / model.n_classes)
     q_det = np.array([model.update(uniform, det.confidences) for det in dets])  # (D, C)
     overlap = q_det @ probs.T  # (D, O)
-    feasible = valid[None] & (det_s > 0.0) & (d2 <= gate) & (overlap >= min_class_overlap)
-    if not np.any(feasible):
-        return out
-    big = gate * (min(n_det, n_obj) + 1) + 1.0
-    cost = np.where(feasible, d2, big)
-    rows, cols = linear_sum_assignment(cost)
-    keep = feasible[rows, cols]
-    out[rows[keep]] = cols[keep]
+    compatible = valid[None] & (det_s > 0.0) & (overlap >= min_class_overlap)
+    feasible = compatible & (d2 <= gate)
+    if np.any(feasible):
+        big = gate * (min(n_det, n_obj) + 1) + 1.0
+        cost = np.where(feasible, d2, big)
+        rows, cols = linear_sum_assignment(cost)
+        keep = feasible[rows, cols]
+        out[rows[keep]] = cols[keep]
+    ambiguous = (out == _NEW) & np.any(compatible & (d2 <= new_gate), axis=1)
+    out[ambiguous] = _DISCARDED
     return out
 
 
@@ -516,8 +590,9 @@ def associate(
     detector_model: DirichletDetectorModel,
     gate_probability: float = DEFAULT_GATE_PROBABILITY,
     min_class_overlap: float = DEFAULT_MIN_CLASS_OVERLAP,
+    new_object_gate_probability: float | None = None,
 ) -> NDArray[np.intp]:
-    """Assign the detections of one frame to map objects jointly.
+    """Assign the detections of one frame to map objects jointly, with two gates.
 
     Parameters
     ----------
@@ -532,15 +607,31 @@ def associate(
     detector_model : DirichletDetectorModel
         Detector model over the same C classes.
     gate_probability : float
-        Probability mass of the chi-square (2 dof) validation gate, in (0, 1).
+        Probability mass of the chi-square (2 dof) validation gate, in (0, 1): a detection
+        can be assigned to an object only inside it.
     min_class_overlap : float
         Smallest class overlap for a pair to be compatible, in [0, 1]; 0 disables the
         class gate.
+    new_object_gate_probability : float, optional
+        Probability mass of the wider chi-square (2 dof) new-object gate, in (0, 1) and
+        >= ``gate_probability``: an unassigned detection starts a new object only outside
+        it for every compatible object. Default
+        :data:`DEFAULT_NEW_OBJECT_GATE_PROBABILITY` (0.99999), or ``gate_probability`` if
+        that is larger; equal to ``gate_probability`` empties the ambiguous zone between
+        the gates (the single-gate association, except that a detection that lost its
+        object to another detection of the frame is still discarded).
 
     Returns
     -------
     (D,) ndarray of intp
-        Index into ``objects`` per detection, -1 where the detection starts a new object.
+        Per detection: the index into ``objects`` of the object it is assigned to, -1 if
+        it starts a new object, -2 if it is discarded as ambiguous.
+
+    Raises
+    ------
+    ValueError
+        On bad detections, objects or pose, a probability outside its range, or
+        ``new_object_gate_probability < gate_probability``.
 
     Notes
     -----
@@ -559,10 +650,10 @@ def associate(
       never triggers; with a sharp one it keeps confidently different classes apart;
     * the object is at least :data:`MIN_RANGE` from the robot.
 
-    Both gates reject some true detections, which then start duplicate objects: the
-    spatial gate a fraction 1 - ``gate_probability`` of them, the class gate those whose
-    single-detection posterior gives the object's (certain) class less than
-    ``min_class_overlap``. The default 1e-3 is deliberately small: a hard class threshold
+    Both gates reject some true detections: the spatial gate a fraction
+    1 - ``gate_probability`` of them (discarded, or duplicates beyond the new-object gate;
+    see below), the class gate those whose single-detection posterior gives the object's
+    (certain) class less than ``min_class_overlap`` (duplicates). The default 1e-3 is deliberately small: a hard class threshold
     is fragile once an object's class belief is nearly certain (for a detector with
     alphas = 1 + 4 I over 3 classes, overlap 0.05 would reject about 0.6 % of true
     detections, 1e-3 about 0.02 %).
@@ -571,6 +662,24 @@ def associate(
     on costs d2, infeasible pairs priced so high that the solution has the most feasible
     pairs possible and, among those, the least total d2. METHOD.md section 2 (the paper
     defers association to the authors' earlier work).
+
+    An unassigned detection starts a new object (-1) only if, for every object it is
+    class-compatible with, d2 exceeds the chi-square quantile at
+    ``new_object_gate_probability`` (23.03 for 0.99999); otherwise it is ambiguous (-2)
+    and should be discarded: neither fused (it failed the validation gate, or lost its
+    object to another detection of the frame) nor allowed to start an object (it is most
+    likely a tail draw or a second detection of a mapped object). This is the usual
+    two-threshold track-initiation rule of tracking. With one gate, every true detection
+    beyond it starts a duplicate: a fraction 1 - ``gate_probability`` = 1 % per detection,
+    so 1 - 0.99^300 = 95 % of objects seen 300 times get at least one duplicate. With the
+    second gate the rate is 1 - ``new_object_gate_probability`` = 1e-5 per detection (0.3 %
+    of such objects), and about 1 % of true detections are discarded instead (they carry
+    little information: under the model they are 3 to 4.8 standard deviations off). The
+    price: a genuinely new object within sqrt(23.03) = 4.8 (instead of sqrt(9.21) = 3.0)
+    standard deviations of the innovation of a compatible mapped object is not created
+    until the mapped object's covariance shrinks or the robot views the pair from where
+    they separate. The class gate's duplicates (above) are not affected: a detection that
+    is class-incompatible with its object starts a new object wherever it lies.
 
     Examples
     --------
@@ -582,6 +691,17 @@ def associate(
     ...                 confidences=[0.5, 0.5])
     >>> associate([far, near], objs, [0, 0, 0], np.zeros((3, 3)), detector_model=model).tolist()
     [-1, 0]
+
+    A detection 4 standard deviations off (d2 = 16: outside the 0.99 gate, inside the
+    0.99999 one) is discarded; with a single gate it would start a new object:
+
+    >>> off = Detection(range=2.0 + 4 * np.sqrt(0.02), bearing=0.0,
+    ...                 meas_cov=np.diag([0.01, 0.001]), confidences=[0.5, 0.5])
+    >>> associate([off], objs, [0, 0, 0], np.zeros((3, 3)), detector_model=model).tolist()
+    [-2]
+    >>> associate([off], objs, [0, 0, 0], np.zeros((3, 3)), detector_model=model,
+    ...           new_object_gate_probability=0.99).tolist()
+    [-1]
     """
     if not isinstance(detector_model, DirichletDetectorModel):
         raise TypeError(
@@ -599,7 +719,8 @@ def associate(
             )
     pm, pc = _check_pose(pose_mean, pose_cov)
     overlap = check_probability("min_class_overlap", min_class_overlap)
-    return _associate(dets, objs, pm, pc, detector_model, _gate(gate_probability), overlap)
+    p, q = _gate_probabilities(gate_probability, new_object_gate_probability)
+    return _associate(dets, objs, pm, pc, detector_model, _chi2_2dof(p), _chi2_2dof(q), overlap)
 
 
 # --------------------------------------------------------------------------- the object map
@@ -610,9 +731,12 @@ class ObjectMap:
 
     It takes one frame of detections at a time (:meth:`update`): associates them with
     the objects (:func:`associate`), updates the matched objects' position
-    (:func:`update_object_position`) and class beliefs, and starts new objects for the
-    rest (:func:`init_object_position`, class belief = detector update of a uniform
-    prior). Object ids count up from 0 and are never reused.
+    (:func:`update_object_position`) and class beliefs, starts new objects for the
+    detections outside the new-object gate of every compatible object
+    (:func:`init_object_position`, class belief = detector update of a uniform prior),
+    discards the ambiguous rest, and then merges objects that have become statistically
+    indistinguishable (see :meth:`update`). Object ids count up from 0 and are never
+    reused.
 
     Parameters
     ----------
@@ -621,9 +745,25 @@ class ObjectMap:
     detector_model : DirichletDetectorModel, optional
         Over the C classes; default ``DirichletDetectorModel.symmetric(C)`` (the authors').
     gate_probability : float
-        Probability of the chi-square (2 dof) association gate, in (0, 1).
+        Probability of the chi-square (2 dof) association gate, in (0, 1); also the
+        level of the merge test.
     min_class_overlap : float
-        Class-compatibility threshold of association, in [0, 1] (see :func:`associate`).
+        Class-compatibility threshold of association and merging, in [0, 1] (see
+        :func:`associate`).
+    new_object_gate_probability : float, optional
+        Probability of the wider chi-square (2 dof) new-object gate, in (0, 1) and >=
+        ``gate_probability`` (see :func:`associate`); default
+        :data:`DEFAULT_NEW_OBJECT_GATE_PROBABILITY`, or ``gate_probability`` if larger.
+        Equal to ``gate_probability`` gives the single-gate association, in which about
+        1 % of true detections start duplicate objects.
+    merge : bool
+        Whether :meth:`update` merges indistinguishable objects (default True).
+
+    Raises
+    ------
+    ValueError
+        On bad classes, a detector model of the wrong size, a probability outside its
+        range or ``new_object_gate_probability < gate_probability``.
 
     Examples
     --------
@@ -639,10 +779,13 @@ class ObjectMap:
     >>> o = om.objects[0]
     >>> o.n_observations, o.last_seen, om.classes[o.most_likely_class]
     (2, 2.0, 'towel')
+    >>> round(om.gate, 2), round(om.new_object_gate, 2)
+    (9.21, 23.03)
     """
 
-    __slots__ = ("_classes", "_gate", "_gate_probability", "_min_class_overlap", "_model",
-                 "_next_id", "_objects")
+    __slots__ = ("_classes", "_gate", "_gate_probability", "_merge", "_min_class_overlap",
+                 "_model", "_new_gate", "_new_gate_probability", "_next_id", "_objects",
+                 "_seen_together")
 
     def __init__(
         self,
@@ -651,6 +794,8 @@ class ObjectMap:
         detector_model: DirichletDetectorModel | None = None,
         gate_probability: float = DEFAULT_GATE_PROBABILITY,
         min_class_overlap: float = DEFAULT_MIN_CLASS_OVERLAP,
+        new_object_gate_probability: float | None = None,
+        merge: bool = True,
     ) -> None:
         if isinstance(classes, str) or not isinstance(classes, Sequence):
             raise TypeError(f"classes must be a sequence of str, got {_short(classes)}")
@@ -674,15 +819,22 @@ class ObjectMap:
                 f"detector_model must have {len(names)} classes (len(classes)), got "
                 f"{detector_model.n_classes}"
             )
+        if not isinstance(merge, (bool, np.bool_)):
+            raise TypeError(f"merge must be a bool, got {_short(merge)} ({type(merge).__name__})")
         self._classes = names
         self._model = detector_model
-        self._gate_probability = check_probability(
-            "gate_probability", gate_probability, open_low=True, open_high=True
+        self._gate_probability, self._new_gate_probability = _gate_probabilities(
+            gate_probability, new_object_gate_probability
         )
-        self._gate = _gate(self._gate_probability)
+        self._gate = _chi2_2dof(self._gate_probability)
+        self._new_gate = _chi2_2dof(self._new_gate_probability)
         self._min_class_overlap = check_probability("min_class_overlap", min_class_overlap)
+        self._merge = bool(merge)
         self._objects: dict[int, MapObject] = {}
         self._next_id = 0
+        # Pairs (a, b), a < b, of ids that have carried detections of one frame together:
+        # the detector saw two objects there, so they are never merged.
+        self._seen_together: set[tuple[int, int]] = set()
 
     @classmethod
     def from_objects(
@@ -693,13 +845,20 @@ class ObjectMap:
         detector_model: DirichletDetectorModel | None = None,
         gate_probability: float = DEFAULT_GATE_PROBABILITY,
         min_class_overlap: float = DEFAULT_MIN_CLASS_OVERLAP,
+        new_object_gate_probability: float | None = None,
+        merge: bool = True,
     ) -> ObjectMap:
         """Restore a map from its objects; new ids continue after the largest id.
+
+        The keyword arguments are those of :class:`ObjectMap`. The memory of which
+        objects were seen in one frame together (which blocks merging them) is not part
+        of the objects, so a restored map starts without it.
 
         Raises
         ------
         ValueError
-            On duplicate ids or class_probs of the wrong length.
+            On duplicate ids, class_probs of the wrong length, or bad keyword arguments
+            (as :class:`ObjectMap`).
 
         Examples
         --------
@@ -709,7 +868,8 @@ class ObjectMap:
         (8, 1)
         """
         om = cls(classes, detector_model=detector_model, gate_probability=gate_probability,
-                 min_class_overlap=min_class_overlap)
+                 min_class_overlap=min_class_overlap,
+                 new_object_gate_probability=new_object_gate_probability, merge=merge)
         n_cls = len(om.classes)
         for j, o in enumerate(objects):
             if not isinstance(o, MapObject):
@@ -738,7 +898,7 @@ class ObjectMap:
 
     @property
     def gate_probability(self) -> float:
-        """Probability of the chi-square association gate."""
+        """Probability of the chi-square association gate (and of the merge test)."""
         return self._gate_probability
 
     @property
@@ -747,9 +907,24 @@ class ObjectMap:
         return self._gate
 
     @property
+    def new_object_gate_probability(self) -> float:
+        """Probability of the chi-square new-object gate."""
+        return self._new_gate_probability
+
+    @property
+    def new_object_gate(self) -> float:
+        """Squared-Mahalanobis new-object threshold, chi2.ppf(new_object_gate_probability, 2)."""
+        return self._new_gate
+
+    @property
     def min_class_overlap(self) -> float:
-        """Class-compatibility threshold of association."""
+        """Class-compatibility threshold of association and merging."""
         return self._min_class_overlap
+
+    @property
+    def merge(self) -> bool:
+        """Whether :meth:`update` merges indistinguishable objects."""
+        return self._merge
 
     @property
     def objects(self) -> tuple[MapObject, ...]:
@@ -800,25 +975,66 @@ class ObjectMap:
         Returns
         -------
         ObjectMapUpdate
+            Created, updated and merged object ids, the assignment of each detection and
+            the discarded (ambiguous) detections.
 
         Raises
         ------
         ValueError
             On a detection with a bad range or confidences of the wrong length, a bad pose
             or a non-finite time. Nothing is changed when it raises.
+
+        Notes
+        -----
+        Association is :func:`associate`: a detection is fused, starts a new object, or
+        is discarded as ambiguous (``assignment`` -1, listed in ``discarded``).
+
+        Merging (when :attr:`merge`): an object a updated by this frame and an object b
+        that carries no detection of this frame are merged when they are class-compatible
+        (class overlap sum_c p_a(c) p_b(c) >= ``min_class_overlap`` and > 0) and their
+        means are statistically indistinguishable, i.e. d2 = (mu_a - mu_b)'
+        (Sigma_a + Sigma_b)^-1 (mu_a - mu_b) <= chi2.ppf(``gate_probability``, 2), the
+        test of "same position" for independent estimates. The most similar pair (least
+        d2) is merged first, and the test repeats until no pair passes (a merged object
+        may match a third). Only pairs involving an object this frame updated can newly
+        pass (the other beliefs did not change), and objects created by this frame are
+        not candidates: they lie outside the new-object gate of every compatible object,
+        which, linearised, is the same test at the wider level. Two objects that have
+        carried detections of the same frame are never merged: the detector reported two
+        objects there, and their errors share that frame's pose error.
+
+        The merged belief keeps the lower id and is the posterior given both objects'
+        detections: every object starts from a single detection (its initial belief is
+        that detection's likelihood; a uniform class prior) and each detection is fused
+        into one object only, so the two beliefs are built from disjoint detections,
+        independent under the model's own assumption (white per-frame measurement and
+        pose noise). Hence the position is the product of the two Gaussians,
+        Sigma = (Sigma_a^-1 + Sigma_b^-1)^-1, mu = Sigma (Sigma_a^-1 mu_a + Sigma_b^-1 mu_b)
+        (information-form fusion), and the class belief the product of the two divided by
+        the uniform prior counted twice, p(c) proportional to p_a(c) p_b(c).
+        ``n_observations`` add up, ``last_seen`` is the later one, ``room_id`` is the
+        kept object's unless that is 0. Merging undoes the duplicates that still arise
+        (detections beyond the new-object gate, or rejected by the class gate, at first;
+        a duplicate that then takes some of its object's detections moves towards it
+        until the two are indistinguishable). It is irreversible, so it is as
+        conservative as the association gate itself: two distinct, unresolved objects of
+        compatible classes never co-observed can be merged, the same limit of resolution
+        association has.
         """
         dets = _check_detections(detections, len(self._classes))
         pm, pc = _check_pose(pose_mean, pose_cov)
         t = check_finite_scalar("time", time)
         objs = list(self._objects.values())
-        match = _associate(dets, objs, pm, pc, self._model, self._gate, self._min_class_overlap)
+        match = _associate(dets, objs, pm, pc, self._model, self._gate, self._new_gate,
+                           self._min_class_overlap)
         uniform = np.full(len(self._classes), 1.0 / len(self._classes))
         new_objects: dict[int, MapObject] = {}
         created: list[int] = []
         updated: list[int] = []
         assignment: list[int] = []
+        discarded: list[int] = []
         next_id = self._next_id
-        for det, j in zip(dets, match):
+        for i, (det, j) in enumerate(zip(dets, match)):
             z = np.array([det.range, det.bearing])
             sd = np.asarray(det.meas_cov)
             if j >= 0:
@@ -829,7 +1045,7 @@ class ObjectMap:
                                             n_observations=o.n_observations + 1, last_seen=t)
                 updated.append(o.id)
                 assignment.append(o.id)
-            else:
+            elif j == _NEW:
                 mean, cov = _init(pm, pc, z, sd)
                 probs = self._model.update(uniform, det.confidences)
                 new_objects[next_id] = MapObject(id=next_id, mean=mean, cov=cov,
@@ -837,10 +1053,88 @@ class ObjectMap:
                 created.append(next_id)
                 assignment.append(next_id)
                 next_id += 1
+            else:
+                discarded.append(i)
+                assignment.append(-1)
         self._objects.update(new_objects)
         self._next_id = next_id
-        return ObjectMapUpdate(created=tuple(created), updated=tuple(updated),
-                               assignment=tuple(assignment))
+        merged = self._merge_after_frame(updated, created) if self._merge else []
+        alias = dict((removed, kept) for kept, removed in merged)
+
+        def final(oid: int) -> int:
+            while oid in alias:
+                oid = alias[oid]
+            return oid
+
+        carriers = sorted({final(oid) for oid in created + updated})
+        self._seen_together.update(
+            (a, b) for k, a in enumerate(carriers) for b in carriers[k + 1:]
+        )
+        return ObjectMapUpdate(
+            created=tuple(created),
+            updated=tuple(final(oid) for oid in updated),
+            assignment=tuple(final(oid) if oid >= 0 else oid for oid in assignment),
+            discarded=tuple(discarded),
+            merged=tuple(merged),
+        )
+
+    def _merge_after_frame(self, updated: list[int], created: list[int]) -> list[tuple[int, int]]:
+        """Merge indistinguishable pairs (updated object, object not in this frame); see update."""
+        active = set(updated)
+        carriers = active | set(created)
+        merged: list[tuple[int, int]] = []
+        while active:
+            best: tuple[float, int, int] | None = None
+            others = [o for o in self._objects.values() if o.id not in carriers]
+            for u in sorted(active):
+                ou = self._objects[u]
+                cands = [o for o in others
+                         if (min(u, o.id), max(u, o.id)) not in self._seen_together]
+                if not cands:
+                    continue
+                diff = np.array([o.mean for o in cands]) - ou.mean  # (N, 2)
+                s = np.array([o.cov for o in cands]) + ou.cov  # (N, 2, 2)
+                a, b, c = s[:, 0, 0], 0.5 * (s[:, 0, 1] + s[:, 1, 0]), s[:, 1, 1]
+                d2 = (c * diff[:, 0] ** 2 - 2.0 * b * diff[:, 0] * diff[:, 1]
+                      + a * diff[:, 1] ** 2) / (a * c - b * b)
+                overlap = np.array([o.class_probs for o in cands]) @ ou.class_probs
+                ok = (d2 <= self._gate) & (overlap >= self._min_class_overlap) & (overlap > 0.0)
+                if not np.any(ok):
+                    continue
+                k = int(np.argmin(np.where(ok, d2, np.inf)))
+                if best is None or d2[k] < best[0]:
+                    best = (float(d2[k]), u, cands[k].id)
+            if best is None:
+                break
+            _, u, v = best
+            kept, removed = min(u, v), max(u, v)
+            self._objects[kept] = self._fused(self._objects[kept], self._objects.pop(removed))
+            self._seen_together = {
+                (min(p, q), max(p, q))
+                for p, q in ((kept if p == removed else p, kept if q == removed else q)
+                             for p, q in self._seen_together)
+                if p != q
+            }
+            active.discard(removed)
+            carriers.discard(removed)
+            active.add(kept)
+            carriers.add(kept)
+            merged.append((kept, removed))
+        return merged
+
+    @staticmethod
+    def _fused(kept: MapObject, removed: MapObject) -> MapObject:
+        """The merged belief of two objects (see update); keeps ``kept.id``."""
+        mean, cov = _fuse(np.asarray(kept.mean), np.asarray(kept.cov),
+                          np.asarray(removed.mean), np.asarray(removed.cov))
+        probs = _fuse_class_probs(np.asarray(kept.class_probs), np.asarray(removed.class_probs))
+        assert probs is not None  # the overlap test requires a common support
+        return MapObject(
+            id=kept.id, mean=mean, cov=cov, class_probs=probs,
+            room_id=kept.room_id if kept.room_id else removed.room_id,
+            n_observations=kept.n_observations + removed.n_observations,
+            last_seen=max(kept.last_seen, removed.last_seen),
+        )
 
     def assign_rooms(self, rooms: Mapping[int, int]) -> tuple[MapObject, ...]:
         """Set the room id of some objects (used by the FusedMap after room segmentation).

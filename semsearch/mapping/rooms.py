@@ -154,9 +154,11 @@ def segment_rooms(
         ``OccupancyGrid`` it must equal ``grid.resolution``.
     method : {"morphological", "distance"}
         How room cores are found (module docstring). Default ``"morphological"``: on the
-        ten ipa maps both reach recall and precision above 0.95 (``benchmarks/rooms_ipa.py``),
-        and its decisions are local (a room's core depends on its own surroundings, not on
-        a threshold chosen for the whole map), which keeps rooms stable as the map grows.
+        ten complete ipa maps both methods reach a mean recall and precision above 0.95;
+        on partially explored maps, the situation of a robot in an unknown building, the
+        morphological method is the better one (``benchmarks/rooms_ipa.py --partial``):
+        its decisions are local, where the distance method picks one threshold for the
+        whole map.
     min_core_area, max_core_area : float, optional
         Area bounds of a room core, the eroded (morphological) or thresholded (distance)
         piece of free space that seeds a room [m²], > 0. Defaults per method
@@ -260,9 +262,13 @@ def _pieces(
 
     Returns their areas [cells] and (bounding box in the full array, mask in that box).
     """
-    lab, n = ndi.label(mask & (dist[box] > step), structure=_CONN8)
-    if n == 0:
-        return np.zeros(0, dtype=np.int64), []
+    eroded = mask & (dist[box] > step)
+    lab, n = ndi.label(eroded, structure=_CONN8)
+    if n <= 1:  # the common case: the piece only shrank
+        one = int(np.count_nonzero(eroded)) if n else 0
+        if n == 0 or one < lo:
+            return np.zeros(0, dtype=np.int64), []
+        return np.array([one], dtype=np.int64), [(box, eroded)]
     area = np.bincount(lab.ravel(), minlength=n + 1)
     keep = np.flatnonzero(area >= lo)
     keep = keep[keep > 0]
@@ -380,7 +386,7 @@ def _grow(
         ids[~ok] = 0
         sel = rest > 0
         grown[sel] = ids[rest[sel]]
-    # Number the rooms 1..n (a core may be swallowed by nothing, but keep it tidy anyway).
+    # Number the rooms 1..n, in the order of their cores (a guard: none should be missing).
     present = np.zeros(int(grown.max()) + 1, dtype=bool)
     present[grown.ravel()] = True
     present[0] = False

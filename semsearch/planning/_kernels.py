@@ -246,18 +246,16 @@ def _best_structured(s, nbr, p0, p1, reward, terminal, gamma, values):
 
 @njit
 def _best_tensor(s, next_state, prob, reward, terminal, gamma, values):
-    """:func:`best_action` on the general tensor (24 gathers)."""
+    """:func:`best_action` on the general ``(S, 8, 3)`` tensor (24 gathers)."""
     best = -np.inf
     worst = np.inf
     best_a = 0
-    n_act = next_state.shape[1]
-    n_out = next_state.shape[2]
-    for a in range(n_act):
+    for a in range(8):
         q = 0.0
-        for k in range(n_out):
-            p = prob[s, a, k]
-            if p != 0.0:
-                q += p * _arrival(next_state[s, a, k], reward, terminal, gamma, values)
+        for k in range(3):
+            # next_state is always a valid state (the model checks it), so a zero
+            # probability costs a multiply, not a branch
+            q += prob[s, a, k] * _arrival(next_state[s, a, k], reward, terminal, gamma, values)
         if q > best:
             best = q
             best_a = a
@@ -307,7 +305,7 @@ def value_iteration(order, start, next_state, prob, nbr, p0, p1, structured, rew
     """Gauss-Seidel value iteration in the given state order; 1 if converged else 0.
 
     Stops when the error bound ``gamma / (1 - gamma) * residual`` is at most
-    ``tol_rel * max(|values[start]|, floor)`` (``max |values|`` if ``start < 0``).
+    ``tol_rel * max(|values[start]|, floor)``.
     ``stats`` (float64): ``[0]`` += backups, ``[1]`` += sweeps, ``[2]`` = error bound.
     """
     n_order = order.shape[0]
@@ -328,13 +326,7 @@ def value_iteration(order, start, next_state, prob, nbr, p0, p1, structured, rew
         stats[0] += n_order
         stats[1] += 1
         stats[2] = factor * res
-        if start >= 0:
-            scale = abs(values[start])
-        else:
-            scale = 0.0
-            for s in range(values.shape[0]):
-                if abs(values[s]) > scale:
-                    scale = abs(values[s])
+        scale = abs(values[start])
         if scale < floor:
             scale = floor
         if factor * res <= tol_rel * scale:
@@ -344,9 +336,10 @@ def value_iteration(order, start, next_state, prob, nbr, p0, p1, structured, rew
 
 @njit
 def _check_solved(s0, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma,
-                  values, solved, eps, open_, closed, mark, stats):
+                  values, solved, eps, delta, open_, closed, mark, stats):
     """Bonet and Geffner's checkSolved: label the greedy closure of ``s0`` if every
-    residual in it is at most ``eps``, else back up the closure in reverse order."""
+    residual in it is at most ``max(eps, delta * |V(s)|)``, else back up the closure in
+    reverse order."""
     rv = True
     n_open = 0
     n_closed = 0
@@ -365,7 +358,7 @@ def _check_solved(s0, next_state, prob, nbr, p0, p1, structured, reward, termina
         v, a, _w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal,
                                gamma, values)
         stats[0] += 1
-        if abs(v - values[s]) > eps:
+        if abs(v - values[s]) > max(eps, delta * abs(values[s])):
             rv = False
             continue
         if structured:
@@ -410,14 +403,18 @@ def _check_solved(s0, next_state, prob, nbr, p0, p1, structured, reward, termina
 
 @njit
 def lrtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma, values,
-          solved, tol_rel, floor, max_trials, max_depth, rng, stats):
+          solved, tol_rel, floor, delta, max_trials, max_depth, rng, stats):
     """Labelled RTDP (Bonet and Geffner 2003) from ``start``; 1 if ``start`` is solved.
 
     Runs at most ``max_trials`` trials (the wrapper calls again to continue: labels and
-    values persist in ``solved`` and ``values``). The residual threshold of each trial is
-    ``eps = tol_rel * (1 - gamma) / 2 * max(|values[start]|, floor)``, so a solved start
-    satisfies ``values[start] - V*(start) <= eps / (1 - gamma)``.
-    ``stats``: ``[0]`` += backups, ``[1]`` += trials, ``[2]`` = max eps used by labels.
+    values persist in ``solved`` and ``values``). A state is labelled when the residuals of
+    its greedy closure are at most ``max(eps, delta * |V(s)|)`` with
+    ``eps = tol_rel * (1 - gamma) / 2 * max(|values[start]|, floor)``: with ``delta = 0``
+    that alone guarantees ``values[start] - V*(start) <= tol_rel * values[start] / 2``; a
+    positive ``delta`` (a residual relative to the state's own value, which matters when
+    the start is far from the targets and its value tiny) is checked afterwards by the
+    wrapper with :func:`error_bound`.
+    ``stats``: ``[0]`` += backups, ``[1]`` += trials.
     """
     n_states = values.shape[0]
     visited = np.empty(max_depth + 1, np.int64)
@@ -431,8 +428,6 @@ def lrtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, ga
         if scale < floor:
             scale = floor
         eps = 0.5 * tol_rel * (1.0 - gamma) * scale
-        if eps > stats[2]:
-            stats[2] = eps
         s = start
         depth = 0
         while not solved[s] and depth < max_depth:
@@ -449,8 +444,8 @@ def lrtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, ga
         while depth > 0:
             depth -= 1
             if not _check_solved(visited[depth], next_state, prob, nbr, p0, p1, structured,
-                                 reward, terminal, gamma, values, solved, eps, open_, closed,
-                                 mark, stats):
+                                 reward, terminal, gamma, values, solved, eps, delta, open_,
+                                 closed, mark, stats):
                 break
     if solved[start]:
         return 1
@@ -459,36 +454,31 @@ def lrtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, ga
 
 @njit
 def greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma,
-                   values, policy, stats):
+                   values, policy, closure, rho):
     """Greedy policy on the states reachable from ``start`` under it; return their count.
 
     ``policy`` (int8, pre-filled with -1) gets the greedy action, or -1 where every action
-    has the same Q (nothing to choose). ``stats[3]`` = max residual over the closure.
+    has the same Q (nothing to choose; the closure then follows action 0). ``closure``
+    (S,) receives the states reached, ``rho`` (S,) their residual ``|V - T V|``.
     """
     n_states = values.shape[0]
     mark = np.zeros(n_states, np.bool_)
-    stack = np.empty(n_states, np.int64)
     n_stack = 1
-    stack[0] = start
+    closure[0] = start
     mark[start] = True
     count = 0
-    res = 0.0
-    n_out = next_state.shape[2]
-    while n_stack > 0:
-        n_stack -= 1
-        s = stack[n_stack]
+    while count < n_stack:
+        s = closure[count]
         count += 1
         if terminal[s]:
+            rho[s] = 0.0
             continue
         v, a, w = best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal,
                               gamma, values)
-        d = abs(v - values[s])
-        if d > res:
-            res = d
-        if v == w:
-            continue
-        policy[s] = a
-        for k in range(n_out):
+        rho[s] = abs(v - values[s])
+        if v != w:
+            policy[s] = a
+        for k in range(3):
             if structured:
                 if k == 0:
                     n = nbr[s, a]
@@ -504,10 +494,61 @@ def greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward, ter
                 p = prob[s, a, k]
             if p > 0.0 and not mark[n]:
                 mark[n] = True
-                stack[n_stack] = n
+                closure[n_stack] = n
                 n_stack += 1
-    stats[3] = res
     return count
+
+
+@njit
+def error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal, gamma, values,
+                policy, closure, n_closure, rho, target, max_sweeps):
+    """Upper bound on ``values[start] - V^pi(start)`` for the greedy policy ``pi``.
+
+    ``B = (I - gamma P_pi)^-1 rho`` on the closure (``rho`` the residuals from
+    :func:`greedy_closure`; action 0 where ``policy`` is -1). Iterated Gauss-Seidel from
+    the constant ``max rho / (1 - gamma)``, a super-solution, so every iterate is an upper
+    bound and it only decreases; stops once ``B[start] <= target``, when it stalls, or after
+    ``max_sweeps``. When ``values >= V*`` this bounds ``values[start] - V*(start)`` too.
+    """
+    n_states = values.shape[0]
+    big = 0.0
+    for i in range(n_closure):
+        if rho[closure[i]] > big:
+            big = rho[closure[i]]
+    if big == 0.0:
+        return 0.0
+    bound = np.zeros(n_states)
+    keys = np.empty(n_closure)
+    for i in range(n_closure):
+        keys[i] = -values[closure[i]]
+    order = np.argsort(keys)  # highest values first: the targets' side feeds the start
+    for i in range(n_closure):
+        s = closure[i]
+        bound[s] = 0.0 if terminal[s] else big / (1.0 - gamma)
+    for _sweep in range(max_sweeps):
+        change = 0.0
+        for i in range(n_closure):
+            s = closure[order[i]]
+            if terminal[s]:
+                continue
+            a = policy[s]
+            if a < 0:
+                a = 0
+            if structured:
+                acc = p0 * bound[nbr[s, a]] + p1 * (bound[nbr[s, (a + 7) % 8]]
+                                                    + bound[nbr[s, (a + 1) % 8]])
+            else:
+                acc = 0.0
+                for k in range(3):
+                    acc += prob[s, a, k] * bound[next_state[s, a, k]]
+            b = rho[s] + gamma * acc
+            if bound[s] - b > change:
+                change = bound[s] - b
+            if b < bound[s]:
+                bound[s] = b
+        if bound[start] <= target or change <= 1e-3 * bound[start]:
+            break
+    return bound[start]
 
 
 @njit
@@ -516,12 +557,14 @@ def rtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gam
     """Plain RTDP (Barto, Bradtke and Singh 1995) from ``start``; 1 if converged.
 
     Trials end at a terminal state or after ``max_depth`` steps. Every ``check_every``
-    trials the greedy closure of ``start`` is checked: converged when its largest residual
-    is at most ``tol_rel * (1 - gamma) * max(|values[start]|, floor)``.
-    ``stats``: ``[0]`` += backups, ``[1]`` += trials, ``[3]`` = last closure residual.
+    trials the greedy policy's error bound (:func:`error_bound`) is computed: converged
+    when it is at most ``tol_rel * max(|values[start]|, floor)``.
+    ``stats``: ``[0]`` += backups, ``[1]`` += trials, ``[3]`` = last error bound.
     """
     n_states = values.shape[0]
     policy = np.full(n_states, -1, np.int8)
+    closure = np.empty(n_states, np.int64)
+    rho = np.zeros(n_states)
     for t in range(max_trials):
         s = start
         depth = 0
@@ -537,9 +580,11 @@ def rtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gam
             scale = abs(values[start])
             if scale < floor:
                 scale = floor
-            greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward, terminal,
-                           gamma, values, policy, stats)
-            if stats[3] <= tol_rel * (1.0 - gamma) * scale:
+            n = greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward,
+                               terminal, gamma, values, policy, closure, rho)
+            stats[3] = error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal,
+                                   gamma, values, policy, closure, n, rho, tol_rel * scale, 1000)
+            if stats[3] <= tol_rel * scale:
                 return 1
     return 0
 

@@ -40,9 +40,12 @@ from semsearch._validation import check_finite_scalar, check_positive, check_rng
 from semsearch.planning import _kernels
 from semsearch.planning.mdp import GridMDP
 
-__all__ = ["METHODS", "Solution", "admissible_heuristic", "choose_method", "solve"]
+__all__ = ["AUTO_LRTDP_BACKUPS", "METHODS", "Solution", "admissible_heuristic", "choose_method", "solve"]
 
 METHODS = ("lrtdp", "rtdp", "vi", "auto")
+
+#: ``method="auto"``: LRTDP backups per state after which ordered VI takes over.
+AUTO_LRTDP_BACKUPS = 15
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -63,13 +66,14 @@ class Solution:
     residual : float
         Error bound on ``values[start]`` (same units as the rewards).
     n_backups, n_trials : int
-        Bellman backups and trials (sweeps for VI) of this call.
+        Bellman backups, and trials plus VI sweeps, of this call.
     elapsed : float
         Wall time of this call [s], heuristic included.
     start : int
         The start state.
     method : str
-        The method that ran ("lrtdp", "rtdp" or "vi"; "auto" is resolved).
+        The method that ran: "lrtdp", "rtdp", "vi", or "lrtdp+vi" (``method="auto"``
+        handed over from LRTDP to VI, see :func:`choose_method`).
     gamma, tol : float
         As passed.
     mdp : GridMDP
@@ -141,6 +145,33 @@ def _predecessors(mdp: GridMDP) -> tuple[NDArray[np.int64], NDArray[np.int32]]:
     nnz = _kernels.predecessor_csr(mdp.next_state, mdp.prob, mdp.nbr, mdp.structured,
                                    mdp.terminal, indptr, indices)
     return indptr, indices[:nnz].copy()
+
+
+def _certify(mdp: GridMDP, s0: int, gamma: float, values: NDArray[np.float64],
+             target: float) -> tuple[NDArray[np.int8], float]:
+    """Greedy policy on the start's closure and the bound on ``values[s0] - V*(s0)``."""
+    n = mdp.n_states
+    policy = np.full(n, -1, np.int8)
+    closure = np.empty(n, np.int64)
+    rho = np.zeros(n)
+    model = _model_args(mdp)
+    count = _kernels.greedy_closure(s0, *model, mdp.reward, mdp.terminal, gamma, values,
+                                    policy, closure, rho)
+    bound = _kernels.error_bound(s0, *model, mdp.terminal, gamma, values, policy, closure,
+                                 count, rho, target, 10_000)
+    return policy, float(bound)
+
+
+def _initial_delta(mdp: GridMDP, h: NDArray[np.float64], s0: int, gamma: float,
+                   tol: float) -> float:
+    """Relative residual threshold for LRTDP labels: ``tol / (2 * max(1/(1-gamma), d))``
+    with ``d`` the start's distance to the rewards implied by the heuristic (a residual
+    ``delta * V(s)`` at every step of a ``d``-step way costs about ``d * delta * V(s0)``)."""
+    top = max(float(h.max()), 1e-300)
+    d = 1.0
+    if h[s0] > 0.0:
+        d = 1.0 + math.log(float(h[s0]) / top) / math.log(gamma)
+    return tol / (2.0 * max(1.0 / (1.0 - gamma), d))
 
 
 def _check_gamma(gamma: Any) -> float:
@@ -222,17 +253,22 @@ def _start_state(mdp: GridMDP, start: Any) -> int:
 def choose_method(mdp: GridMDP, heuristic: NDArray[np.float64], start: int, gamma: float) -> str:
     """"lrtdp" or "vi" for ``method="auto"``, by the problem's shape.
 
-    LRTDP explores roughly the states at least as close to the targets as the start,
-    which we estimate by the states whose heuristic is at least ``gamma ** 2 * h(start)``.
-    When that envelope is more than a quarter of the states (targets far away), ordered
-    value iteration, which backs each state up in a few sweeps in order of distance from
-    the targets, does less work; otherwise LRTDP does.
+    LRTDP works on the states it visits between the start and the targets; ordered value
+    iteration (Gauss-Seidel in order of the heuristic, i.e. of distance from the targets)
+    backs every state up in a few tens of sweeps. The states at least as close to the
+    targets as the start (heuristic at least ``gamma ** 2 * h(start)``) bound what LRTDP
+    may need: when they are more than 90% of all states, VI is chosen at once. Otherwise
+    LRTDP runs, and :func:`solve` hands over to VI (warm-started from LRTDP's values, an
+    upper bound) once LRTDP has spent :data:`AUTO_LRTDP_BACKUPS` backups per state, about
+    what VI would need; the Solution then reports ``method="lrtdp+vi"``. Targets near the
+    start, as frontiers usually are, stay with LRTDP. ``benchmarks/bench_planning.py``
+    checks the choice against both.
     """
     h0 = float(heuristic[start])
     if h0 <= 0.0 or mdp.terminal[start]:
         return "lrtdp"
     envelope = int(np.count_nonzero(heuristic >= gamma ** 2 * h0))
-    return "vi" if envelope > 0.25 * mdp.n_states else "lrtdp"
+    return "vi" if envelope > 0.9 * mdp.n_states else "lrtdp"
 
 
 def _map_values(prev: Solution, mdp: GridMDP) -> NDArray[np.float64] | None:
@@ -352,8 +388,12 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
             values[mdp.terminal] = 0.0
             _kernels.repair_upper_bound(csr[0], csr[1], *_model_args(mdp), mdp.reward,
                                         mdp.terminal, g, h, values, 1e-12)
+    budget = math.inf
     if method == "auto":
         method = choose_method(mdp, h, s0, g)
+        if method == "lrtdp":
+            budget = AUTO_LRTDP_BACKUPS * mdp.n_states
+    ran = method
 
     rabs = float(np.abs(mdp.reward).max())
     floor = max(1e-14 * rabs / (1.0 - g), 1e-300)
@@ -366,60 +406,70 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
     horizon = math.ceil(math.log(tol_f * (1.0 - g)) / math.log(g)) if tol_f * (1 - g) < 1 else 1
     max_depth = 4 * max(horizon, 1) + 256
     residual = math.inf
-    chunk = 8
-    resets = 0
+    policy = np.full(mdp.n_states, -1, np.int8)
 
-    if method == "vi":
-        order = np.argsort(-h, kind="stable").astype(np.int64)
-        if max_trials is None:
-            trials_left = max_sweeps
-        while True:
-            n = int(min(chunk, trials_left))
-            tc = time.perf_counter()
-            status = _kernels.value_iteration(order, s0, *model, mdp.reward, mdp.terminal, g,
-                                              values, tol_f, floor, n, stats)
-            trials_left -= n
-            if status or trials_left <= 0 or time.perf_counter() >= deadline:
-                break
-            if time.perf_counter() - tc < 0.01:
-                chunk *= 2
-        policy = np.full(mdp.n_states, -1, np.int8)
-        _kernels.greedy_all(*model, mdp.reward, mdp.terminal, g, values, policy)
-        residual = float(stats[2]) if stats[1] > 0 else math.inf
-    else:
+    if method in ("lrtdp", "rtdp"):
+        chunk = 8
+        resets = 0
+        delta = _initial_delta(mdp, h, s0, g, tol_f)
         while True:
             n = int(min(chunk, trials_left))
             tc = time.perf_counter()
             if method == "lrtdp":
                 status = _kernels.lrtdp(s0, *model, mdp.reward, mdp.terminal, g, values, solved,
-                                        tol_f, floor, n, max_depth, gen, stats)
+                                        tol_f, floor, delta, n, max_depth, gen, stats)
             else:
                 status = _kernels.rtdp(s0, *model, mdp.reward, mdp.terminal, g, values, tol_f,
                                        floor, n, max_depth, 16, gen, stats)
             trials_left -= n
             if status and method == "lrtdp":
-                # Labels set while V(start) was larger used a looser threshold: re-check.
-                probe = np.full(mdp.n_states, -1, np.int8)
-                _kernels.greedy_closure(s0, *model, mdp.reward, mdp.terminal, g, values, probe,
-                                        stats)
-                scale = max(abs(float(values[s0])), floor)
-                if stats[3] / (1.0 - g) > tol_f * scale and resets < 8:
+                # Residuals relative to each state's own value are not a certificate by
+                # themselves: bound the start's error, and tighten and relabel if needed.
+                target = tol_f * max(abs(float(values[s0])), floor)
+                _, bound = _certify(mdp, s0, g, values, target)
+                if bound > target:
                     resets += 1
+                    delta = 0.0 if resets >= 6 else delta * min(0.5, 0.5 * target / bound)
                     solved = np.array(mdp.terminal, dtype=np.bool_)
                     status = 0
             if status or trials_left <= 0 or time.perf_counter() >= deadline:
                 break
+            if stats[0] > budget:
+                # auto: LRTDP has spent what ordered VI would need; VI finishes from here
+                # (LRTDP's values are an upper bound, a good start for VI).
+                method = "vi"
+                ran = "lrtdp+vi"
+                break
             if time.perf_counter() - tc < 0.01:
                 chunk *= 2
-        policy = np.full(mdp.n_states, -1, np.int8)
-        _kernels.greedy_closure(s0, *model, mdp.reward, mdp.terminal, g, values, policy, stats)
-        residual = float(stats[3]) / (1.0 - g)
+        if method != "vi":
+            target = tol_f * max(abs(float(values[s0])), floor)
+            policy, residual = _certify(mdp, s0, g, values, target)
+
+    if method == "vi":
+        order = np.argsort(-h, kind="stable").astype(np.int64)
+        sweeps_left = max_sweeps if max_trials is None else trials_left
+        chunk = 8
+        done = 0.0
+        while sweeps_left > 0 and time.perf_counter() < deadline:
+            n = int(min(chunk, sweeps_left))
+            tc = time.perf_counter()
+            before = stats[1]
+            done = _kernels.value_iteration(order, s0, *model, mdp.reward, mdp.terminal, g,
+                                            values, tol_f, floor, n, stats)
+            sweeps_left -= int(stats[1] - before)
+            if done:
+                break
+            if time.perf_counter() - tc < 0.01:
+                chunk *= 2
+        _kernels.greedy_all(*model, mdp.reward, mdp.terminal, g, values, policy)
+        residual = float(stats[2]) if stats[1] > 0 else math.inf
     scale = max(abs(float(values[s0])), floor)
     if mdp.terminal[s0]:
         residual = 0.0
     return Solution(
         values=values, policy=policy, converged=bool(residual <= tol_f * scale),
         residual=residual, n_backups=int(stats[0]), n_trials=int(stats[1]),
-        elapsed=time.perf_counter() - t0, start=s0, method=method, gamma=g, tol=tol_f, mdp=mdp,
+        elapsed=time.perf_counter() - t0, start=s0, method=ran, gamma=g, tol=tol_f, mdp=mdp,
         heuristic=np.array(h, dtype=np.float64), solved=solved,
     )

@@ -12,7 +12,9 @@ A prior resolves a class name in this order:
 3. a knowledge-base class with the same normalised name (``"dining table"`` and
    ``"dining_table"`` find ``"DiningTable"``, ``"cell phone"`` finds ``"CellPhone"``).
 
-Names that resolve to nothing are unknown classes. Pass your own table to the prior's
+Ambiguous names are left out on purpose (``"monitor"``: a TV or a computer screen;
+``"lamp"``: ``FloorLamp`` or ``DeskLamp``; ``"table"``). Names that resolve to nothing are
+unknown classes. Pass your own table to the prior's
 constructors (``aliases=``); to extend the default one, pass
 ``{**DEFAULT_ALIASES, "my name": "Television"}``.
 """
@@ -48,7 +50,6 @@ _ALIASES = {
     "refrigerator": "Fridge",
     "remote": "RemoteControl",
     "clock": "AlarmClock",
-    "sportsball": "BasketBall",
     "winebottle": "WineBottle",
     # mpcat40 (Matterport3D / Habitat ObjectNav).
     "sofa": "Sofa",
@@ -63,14 +64,12 @@ _ALIASES = {
     "stool": "Stool",
     # Common detector / everyday names.
     "television": "Television",
-    "monitor": "Television",
     "trashcan": "GarbageCan",
     "trashbin": "GarbageCan",
     "wastebin": "GarbageCan",
     "bin": "GarbageCan",
     "garbagebin": "GarbageCan",
     "fridge": "Fridge",
-    "lamp": "FloorLamp",
     "nightstand": "SideTable",
     "endtable": "SideTable",
     "armchair": "ArmChair",

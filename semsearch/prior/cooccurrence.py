@@ -9,7 +9,7 @@ only partly known. Counts are over rooms, not objects: two sinks in one bathroom
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +20,7 @@ __all__ = ["Room", "cooccurrence_counts", "lidstone"]
 
 #: One labelled room: ``(room_type, classes)`` with ``classes`` a set of class names or a
 #: mapping class name -> presence probability in [0, 1].
-Room = tuple[str, Union[Iterable[str], Mapping[str, float]]]
+Room = tuple[str, Iterable[str] | Mapping[str, float]]
 
 
 def check_alpha(alpha: Any, *, strict: bool = False) -> float:
@@ -283,6 +283,6 @@ def lidstone(N_pair: Any, N_single: Any, alpha: float) -> NDArray[np.float64]:
         )
     denom = n_single + a * c
     if np.any(denom <= 0.0):
-        j = int(np.argmin(denom))
-        raise ValueError(f"alpha=0 with N_single[{j}] = 0 gives 0/0; use alpha > 0")
+        k = int(np.argmin(denom))
+        raise ValueError(f"alpha=0 with N_single[{k}] = 0 gives 0/0; use alpha > 0")
     return (n_pair + a) / denom[None, :]

@@ -96,7 +96,7 @@ def _pair_tables(
     """``(2, 2, C, C)`` counts ``T[a, b, i, j]`` of rooms with ``X_i = a`` and ``X_j = b``."""
     ni = n_single[:, None]
     nj = n_single[None, :]
-    t = np.empty((2, 2) + n_pair.shape)
+    t = np.empty((2, 2, *n_pair.shape))
     t[1, 1] = n_pair
     t[1, 0] = ni - n_pair
     t[0, 1] = nj - n_pair
@@ -132,9 +132,9 @@ def chow_liu_tree(
     Notes
     -----
     Maximum-weight spanning tree (Kruskal, networkx) of the complete graph weighted by the
-    mutual information of the smoothed pair tables; the root is the most frequent class
-    (the first one on ties); the children of a node are visited in index order, so the
-    result is deterministic.
+    mutual information of the smoothed pair tables (rounded to 12 decimals); the root is
+    the most frequent class (the first one on ties); equal weights keep index order and the
+    children of a node are visited in index order, so the result is deterministic.
 
     Examples
     --------
@@ -157,7 +157,8 @@ def chow_liu_tree(
     p = t / (n + 4.0 * a)
     pa = p.sum(axis=1, keepdims=True)
     pb = p.sum(axis=0, keepdims=True)
-    mi = np.sum(p * np.log(p / (pa * pb)), axis=(0, 1))
+    # Rounded so that last-bit differences of log between platforms cannot reorder edges.
+    mi = np.round(np.sum(p * np.log(p / (pa * pb)), axis=(0, 1)), 12)
     graph = nx.Graph()
     graph.add_nodes_from(range(c))
     for i in range(c):
@@ -454,6 +455,8 @@ def _learn(
     vocab = sorted({c for _, presence in parsed for c, p in presence.items() if p > 0.0})
     x = presence_matrix(parsed, vocab)
     n_pair, n_single = counts_from_presence(x)
+    # The precision of the files, so that a rebuild on another machine gives the same tree.
+    n_pair, n_single = np.round(n_pair, 9), np.round(n_single, 9)
     keep = np.flatnonzero((n_single >= m) & (n_single > 0.0))
     if keep.size == 0:
         return None
@@ -638,6 +641,7 @@ class SemanticPrior:
         "_aliases",
         "_cache",
         "_engines",
+        "_infer_cache",
         "_lookup",
         "_networks",
         "_norm_vocab",
@@ -684,6 +688,7 @@ class SemanticPrior:
         self._engines: dict[str, tuple[Any, Any]] = {}
         self._cache: dict[tuple[Any, frozenset[Any]], float] = {}
         self._post_cache: dict[frozenset[Any], dict[str, float]] = {}
+        self._infer_cache: dict[tuple[str, str, frozenset[str]], float] = {}
         self._warned: set[str] = set()
         self.metadata: dict[str, Any] = dict(metadata or {})
 
@@ -775,7 +780,7 @@ class SemanticPrior:
         >>> prior.target_probability("tv", {"couch"}) > prior.target_probability("tv", {"toilet"})
         True
         """
-        ref = resources.files("semsearch.prior").joinpath("data", _DEFAULT_FILE)
+        ref = resources.files("semsearch.prior").joinpath("data").joinpath(_DEFAULT_FILE)
         data = json.loads(ref.read_text(encoding="utf-8"))
         return cls.from_dict(data, aliases=aliases)
 
@@ -963,11 +968,21 @@ class SemanticPrior:
     # ----------------------------------------------------------------- queries
 
     def _infer(self, room_type: str, target: str, evidence: Iterable[str]) -> float:
-        """``P(target present | evidence present)`` in one network, by variable elimination."""
-        _, ve = self._engine(room_type)
-        ev = {c: 1 for c in sorted(evidence)}
-        phi = ve.query([target], evidence=ev, show_progress=False, elimination_order="greedy")
-        return float(phi.values[phi.name_to_no[target][1]])
+        """``P(target present | evidence present)`` in one network, by variable elimination.
+
+        Cached per network: rooms whose evidence differs only outside a network share it.
+        """
+        key = (room_type, target, frozenset(evidence))
+        p = self._infer_cache.get(key)
+        if p is None:
+            _, ve = self._engine(room_type)
+            ev = {c: 1 for c in sorted(key[2])}
+            phi = ve.query([target], evidence=ev, show_progress=False, elimination_order="greedy")
+            p = float(phi.values[phi.name_to_no[target][1]])
+            if len(self._infer_cache) >= _CACHE_MAX:
+                self._infer_cache.clear()
+            self._infer_cache[key] = p
+        return p
 
     def presence_probability(self, target: str) -> float:
         """The target's prior presence probability: the room-type mixture of its marginals.
@@ -1121,6 +1136,7 @@ class SemanticPrior:
         """Forget cached query results (the pgmpy models are kept)."""
         self._cache.clear()
         self._post_cache.clear()
+        self._infer_cache.clear()
 
     def cache_size(self) -> int:
         """Number of cached ``target_probability`` results."""

@@ -128,8 +128,9 @@ def house_rooms(
     ...     {"x": 0, "z": 0}, {"x": 2, "z": 0}, {"x": 2, "z": 2}, {"x": 0, "z": 2}]}],
     ...     "objects": [{"assetId": "Toilet_1", "position": {"x": 1, "y": 0, "z": 1},
     ...                  "children": [{"assetId": "Toilet_Paper"}]}]}
-    >>> house_rooms(house, {"Toilet_1": "Toilet", "Toilet_Paper": "ToiletPaper"})
-    [('Bathroom', frozenset({'Toilet', 'ToiletPaper'}))]
+    >>> [(rt, sorted(classes)) for rt, classes in
+    ...  house_rooms(house, {"Toilet_1": "Toilet", "Toilet_Paper": "ToiletPaper"})]
+    [('Bathroom', ['Toilet', 'ToiletPaper'])]
     """
     data = _load(house, "house")
     rooms = data.get("rooms") or []

@@ -18,7 +18,7 @@ def _matplotlib() -> Any:
         import matplotlib
         from matplotlib import patches
         from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the environment
+    except ImportError as exc:
         raise ImportError(
             "semsearch.prior.viz needs matplotlib: install the viz extra, "
             "pip install 'semsearch[viz]'"
@@ -95,6 +95,7 @@ def plot_network(
 
     Examples
     --------
+    >>> import pytest; _ = pytest.importorskip("matplotlib")  # the viz extra
     >>> prior = SemanticPrior.from_rooms([("Kitchen", {"Fridge", "Sink"}), ("Kitchen", {"Fridge"})])
     >>> ax = plot_network(prior, "Kitchen")
     >>> sorted(t.get_text() for t in ax.texts)

@@ -312,9 +312,9 @@ def _det(z, conf, sd=SD) -> Detection:
 def test_two_objects_tracked_from_a_moving_noisy_pose() -> None:
     rng = np.random.default_rng(42)
     model = DirichletDetectorModel(alphas=np.ones((3, 3)) + 9.0 * np.eye(3))
-    # Both gates reject a fraction of true detections (which then start duplicates): here
-    # about 1e-5 (spatial, at 0.99999) + 1.5e-5 (class) per detection, 300 detections.
-    om = ObjectMap(("chair", "towel", "tv"), detector_model=model, gate_probability=0.99999)
+    # With the default gates, a true detection starts a duplicate with probability about
+    # 1e-5 (beyond the new-object gate) + 1.5e-5 (class gate); about 1 % are discarded.
+    om = ObjectMap(("chair", "towel", "tv"), detector_model=model)
     truth = np.array([[3.0, 1.0], [-2.0, 4.0]])
     classes = [0, 2]
     pose_cov = np.diag([0.03**2, 0.03**2, 0.01**2])
@@ -330,19 +330,26 @@ def test_two_objects_tracked_from_a_moving_noisy_pose() -> None:
         order = list(rng.permutation(2))  # detection order must not matter
         res = om.update([dets[i] for i in order], est_pose, pose_cov, time=float(k))
         ids = [res.assignment[order.index(i)] for i in range(2)]  # object id of truth i
+        assert res.merged == ()
         if k == 0:
             assert res.created == (0, 1)
             first_ids = ids
+            n_fused = [1, 1]
         else:
-            assert res.created == () and sorted(res.updated) == [0, 1]
-            assert ids == first_ids
+            assert res.created == ()
+            assert sorted(res.updated) == sorted(i for i in ids if i >= 0)
+            assert sorted(res.discarded) == sorted(order.index(i) for i in range(2) if ids[i] < 0)
+            for i in range(2):
+                assert ids[i] in (first_ids[i], -1)  # fused into its object, or discarded
+                n_fused[i] += ids[i] >= 0
     assert len(om) == 2
-    for oid, m, c in zip(first_ids, truth, classes):
+    assert 296 <= sum(n_fused) < 300  # 150 + 150 detections, about 1 % discarded
+    for oid, m, c, n in zip(first_ids, truth, classes, n_fused):
         o = om[oid]
         assert np.linalg.norm(o.mean - m) < 0.03
         assert mahalanobis(o.mean - m, o.cov) < np.sqrt(chi2.ppf(0.999, 2))  # consistent
         assert o.most_likely_class == c and o.class_probs[c] > 0.999
-        assert o.n_observations == 150 and o.last_seen == 149.0
+        assert o.n_observations == n and o.last_seen == 149.0
 
 
 def _one_object_map(**kw) -> tuple[ObjectMap, np.ndarray, np.ndarray]:
@@ -364,20 +371,79 @@ def test_far_detection_creates_a_new_object() -> None:
     assert om[0] == _one_object_map()[0][0]  # untouched
 
 
-@pytest.mark.parametrize(("factor", "updated"), [(0.95, True), (1.05, False)])
-def test_gate_is_chi_square_on_the_full_innovation_covariance(factor, updated) -> None:
-    """d2 computed here independently (finite-difference Jacobians) just inside / outside the gate."""
-    om, pose, pose_cov = _one_object_map()
+def _innovation_cov(om: ObjectMap, pose: np.ndarray, pose_cov: np.ndarray) -> np.ndarray:
+    """S of object 0 computed independently (finite-difference Jacobians)."""
     o = om[0]
     k1, k2 = jacobians_fd(np.asarray(o.mean), pose)
-    s = k1 @ o.cov @ k1.T + k2 @ pose_cov @ k2.T + SD
-    gate = chi2.ppf(0.99, 2)
-    assert om.gate == pytest.approx(gate)
-    direction = np.linalg.cholesky(s) @ np.array([0.6, -0.8])  # d2 = 1 along it
-    z = h(np.asarray(o.mean), pose) + np.sqrt(factor * gate) * direction
+    return k1 @ o.cov @ k1.T + k2 @ pose_cov @ k2.T + SD
+
+
+def _z_at(om: ObjectMap, pose: np.ndarray, s: np.ndarray, d2: float, direction=(0.6, -0.8)) -> np.ndarray:
+    """A measurement at squared Mahalanobis distance d2 from object 0's prediction."""
+    unit = np.linalg.cholesky(s) @ np.array(direction)  # d2 = 1 along it
+    return h(np.asarray(om[0].mean), pose) + np.sqrt(d2) * unit
+
+
+@pytest.mark.parametrize(
+    ("gate", "factor", "zone"),
+    [("inner", 0.95, "assigned"), ("inner", 1.05, "discarded"),
+     ("outer", 0.95, "discarded"), ("outer", 1.05, "new")],
+)
+def test_three_zones_are_chi_square_on_the_full_innovation_covariance(gate, factor, zone) -> None:
+    """Known answer: d2 just inside / outside the 0.99 gate (9.21) and the 0.99999 gate (23.03)."""
+    om, pose, pose_cov = _one_object_map()
+    s = _innovation_cov(om, pose, pose_cov)
+    inner, outer = chi2.ppf(0.99, 2), chi2.ppf(0.99999, 2)
+    assert om.gate == pytest.approx(inner) and om.new_object_gate == pytest.approx(outer)
+    assert (om.gate_probability, om.new_object_gate_probability) == (0.99, 0.99999)
+    z = _z_at(om, pose, s, factor * (inner if gate == "inner" else outer))
+    before = om[0]
     res = om.update([_det(z, [1, 1, 1])], pose, pose_cov, time=1.0)
-    assert (res.updated == (0,)) is updated
-    assert (res.created == (1,)) is not updated
+    expected = {
+        "assigned": ObjectMapUpdate(created=(), updated=(0,), assignment=(0,)),
+        "discarded": ObjectMapUpdate(created=(), updated=(), assignment=(-1,), discarded=(0,)),
+        "new": ObjectMapUpdate(created=(1,), updated=(), assignment=(1,)),
+    }[zone]
+    assert res == expected
+    assert len(om) == (2 if zone == "new" else 1)
+    assert (om[0] == before) is (zone != "assigned")  # a discarded detection changes nothing
+    # The same detection with the second gate disabled (the single-gate association).
+    single, _, _ = _one_object_map(new_object_gate_probability=0.99)
+    res1 = single.update([_det(z, [1, 1, 1])], pose, pose_cov, time=1.0)
+    assert res1.discarded == () and (res1.updated == (0,)) is (zone == "assigned")
+
+
+def test_three_zones_in_one_frame() -> None:
+    """One frame: d2 = 4 (fused), 16 (ambiguous), 30 (new), and a second detection at d2 = 5
+    that loses object 0 to the first (ambiguous: it is not allowed to start a duplicate)."""
+    om, pose, pose_cov = _one_object_map()
+    s = _innovation_cov(om, pose, pose_cov)
+    dets = [_det(_z_at(om, pose, s, d2, u), [1, 1, 1])
+            for d2, u in [(30.0, (0.6, -0.8)), (4.0, (0.6, -0.8)), (16.0, (-0.8, 0.6)), (5.0, (0.0, 1.0))]]
+    model = om.detector_model
+    assert associate(dets, om.objects, pose, pose_cov, detector_model=model).tolist() == [-1, 0, -2, -2]
+    # Single gate: d2 = 16 starts a duplicate; the loser at d2 = 5 is inside a gate still.
+    assert associate(dets, om.objects, pose, pose_cov, detector_model=model,
+                     new_object_gate_probability=0.99).tolist() == [-1, 0, -1, -2]
+    # d2 = 30 is inside a wider gate still: ambiguous too.
+    assert associate(dets, om.objects, pose, pose_cov, detector_model=model,
+                     new_object_gate_probability=1 - 1e-9).tolist() == [-2, 0, -2, -2]
+    res = om.update(dets, pose, pose_cov, time=2.0)
+    assert res == ObjectMapUpdate(created=(1,), updated=(0,), assignment=(1, 0, -1, -1), discarded=(2, 3))
+    assert len(om) == 2 and om[0].n_observations == 2 and om[1].n_observations == 1
+    # No object: everything is new.
+    assert associate(dets, [], pose, pose_cov, detector_model=model).tolist() == [-1] * 4
+
+
+def test_class_incompatible_objects_do_not_make_a_detection_ambiguous() -> None:
+    sharp = DirichletDetectorModel(alphas=np.ones((3, 3)) + 20 * np.eye(3))
+    o = _mo(id=0, mean=[4.0, 1.0], cov=np.eye(2) * 0.01, class_probs=[0.9998, 1e-4, 1e-4])
+    pose, pose_cov = np.array([0.0, 0.0, 0.0]), np.zeros((3, 3))
+    om = ObjectMap.from_objects(("a", "b", "c"), [o], detector_model=sharp)
+    s = _innovation_cov(om, pose, pose_cov)
+    z = _z_at(om, pose, s, 16.0)  # ambiguous for a compatible detection
+    assert associate([_det(z, [0.98, 0.01, 0.01])], [o], pose, pose_cov, detector_model=sharp).tolist() == [-2]
+    assert om.update([_det(z, [0.01, 0.98, 0.01])], pose, pose_cov, time=0.0).created == (1,)
 
 
 def test_class_compatibility_gate() -> None:
@@ -487,6 +553,8 @@ def test_object_map_constructor_errors() -> None:
         ObjectMap(("a", "b"), detector_model=DirichletDetectorModel.symmetric(3))
     with pytest.raises(ValueError, match=r"gate_probability must lie in \(0, 1\), got 1.0"):
         ObjectMap(("a",), gate_probability=1.0)
+    with pytest.raises(TypeError, match="merge must be a bool, got 'yes'"):
+        ObjectMap(("a",), merge="yes")  # type: ignore[arg-type]
     assert ObjectMap(["a", "b"]).classes == ("a", "b")
     assert ObjectMap(["a", "b"]).detector_model == DirichletDetectorModel.symmetric(2)
 
@@ -498,3 +566,223 @@ def test_association_wraps_the_bearing_residual() -> None:
     res = om.update([_det([3.0, -np.pi + 0.01], [1.0])], [0.0, 0.0, 0.0], np.zeros((3, 3)), time=0.0)
     assert res.updated == (0,)
     assert np.linalg.norm(om[0].mean - [-3.0, 0.0]) < 0.05
+
+
+# --------------------------------------------------------------------------- duplicates
+
+
+POSE_COV = np.diag([0.03**2, 0.03**2, 0.01**2])
+
+
+def _circle_pose(k: int, n: int) -> np.ndarray:
+    """The robot's true pose at frame k of n: once round a 1.5 m circle, facing along it."""
+    t = 2 * np.pi * k / n
+    return np.array([1.5 * np.cos(t), 1.5 * np.sin(t), t + np.pi / 2])
+
+
+def _noisy_frame(truth, true_pose, rng) -> tuple[list[Detection], np.ndarray]:
+    """Detections of the objects at ``truth`` from the true pose, and the SLAM's pose estimate."""
+    est_pose = true_pose + np.linalg.cholesky(POSE_COV) @ rng.standard_normal(3)
+    dets = []
+    for m in truth:
+        z = h(np.asarray(m), true_pose) + np.linalg.cholesky(SD) @ rng.standard_normal(2)
+        dets.append(_det([z[0], wrap(z[1])], rng.dirichlet([2.0, 1.0, 1.0])))
+    return dets, est_pose
+
+
+def _one_object_seen(n: int, seed: int, *, stop_at_duplicate: bool = False, **kw) -> tuple[int, int]:
+    """(objects in the map, detections discarded) after n frames seeing one object."""
+    rng = np.random.default_rng(seed)
+    om = ObjectMap(("chair", "towel", "tv"), **kw)
+    n_discarded = 0
+    for k in range(n):
+        dets, est_pose = _noisy_frame([(3.0, 1.0)], _circle_pose(k, n), rng)
+        res = om.update(dets, est_pose, POSE_COV, time=float(k))
+        n_discarded += len(res.discarded)
+        if stop_at_duplicate and k > 0 and res.created:
+            break
+    return len(om), n_discarded
+
+
+def test_one_object_seen_300_times_stays_one_object() -> None:
+    """Monte Carlo: 20 runs of 300 noisy detections of one object (ranges 1.7 to 4.6 m).
+
+    Expected: with the defaults a duplicate in 1 - (1 - 1e-5)^300 = 0.3 % of runs and about
+    1 % of the detections discarded; with a single gate (the second disabled) a duplicate
+    in 1 - 0.99^300 = 95 % of runs. (Measured over 200 runs: 0 % and 0.97 %; 95 %.)
+    """
+    runs = [_one_object_seen(300, seed) for seed in range(20)]
+    assert sum(n_obj == 1 for n_obj, _ in runs) >= 19
+    n_discarded = sum(d for _, d in runs)
+    assert 30 <= n_discarded <= 100  # of 6000; expected 60 +- 8
+    single = [_one_object_seen(300, seed, stop_at_duplicate=True, new_object_gate_probability=0.99)
+              for seed in range(20)]
+    assert sum(n_obj > 1 for n_obj, _ in single) >= 15  # the fix matters
+    assert all(d == 0 for _, d in single)
+
+
+@pytest.mark.parametrize("together", [True, False])
+def test_two_nearby_objects_of_one_class_stay_two(together) -> None:
+    """Two chairs 0.6 m apart, seen in every frame together, or alternately (then only the
+    merge test, not the detector, tells them apart)."""
+    rng = np.random.default_rng(7)
+    truth = np.array([[3.0, 1.0], [3.6, 1.0]])
+    om = ObjectMap(("chair", "towel", "tv"))
+    n = 200
+    for k in range(n):
+        seen = truth if together else truth[k % 2:k % 2 + 1]
+        dets, est_pose = _noisy_frame(seen, _circle_pose(k, n), rng)
+        res = om.update(dets, est_pose, POSE_COV, time=float(k))
+        assert res.merged == ()
+    assert len(om) == 2
+    near = sorted(int(np.argmin(np.linalg.norm(truth - o.mean, axis=1))) for o in om.objects)
+    assert near == [0, 1]
+    for o in om.objects:
+        m = truth[np.argmin(np.linalg.norm(truth - o.mean, axis=1))]
+        assert np.linalg.norm(o.mean - m) < 0.05 and o.n_observations > 0.9 * n / (1 if together else 2)
+    # Mapped with small covariances, they stay apart too.
+    objs = [_mo(id=i, mean=m, cov=np.eye(2) * 0.02**2, class_probs=[0.9, 0.05, 0.05])
+            for i, m in enumerate(truth)]
+    om2 = ObjectMap.from_objects(("chair", "towel", "tv"), objs)
+    for k in range(40):
+        dets, est_pose = _noisy_frame(truth[k % 2:k % 2 + 1], _circle_pose(k, 40), rng)
+        res = om2.update(dets, est_pose, POSE_COV, time=float(k))
+        assert res.created == () and res.merged == ()
+    assert len(om2) == 2
+
+
+# --------------------------------------------------------------------------- merging
+
+
+MERGE_SD = np.diag([0.05**2, 0.0125**2])
+
+
+def _duplicate_pair(**kw) -> tuple[MapObject, MapObject, Detection]:
+    """A (id 0) and a duplicate D (id 1) 0.1 m apart, and a detection that D takes."""
+    a = _mo(id=0, mean=[4.0, 0.0], cov=np.eye(2) * 0.0025, class_probs=[0.7, 0.2, 0.1],
+            n_observations=50, last_seen=3.0)
+    d = _mo(id=1, mean=[4.1, 0.0], cov=np.eye(2) * 0.01, class_probs=[0.4, 0.3, 0.3], room_id=4,
+            last_seen=2.0, **kw)
+    det = Detection(range=4.1, bearing=0.0, meas_cov=MERGE_SD, confidences=[0.5, 0.3, 0.2])
+    return a, d, det
+
+
+def _product(*beliefs: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Information-form product of Gaussians, with explicit inverses (independent of _fuse)."""
+    info = sum(np.linalg.inv(c) for _, c in beliefs)
+    cov = np.linalg.inv(info)
+    return cov @ sum(np.linalg.inv(c) @ m for m, c in beliefs), cov
+
+
+def _merge_d2(a: MapObject, b: MapObject) -> float:
+    e = np.asarray(a.mean) - b.mean
+    return float(e @ np.linalg.solve(a.cov + b.cov, e))
+
+
+def test_merge_known_answer() -> None:
+    a, d, det = _duplicate_pair()
+    zero = np.zeros((3, 3))
+    om = ObjectMap.from_objects(("a", "b", "c"), [a, d])
+    # Preconditions, computed independently: D takes the detection, then D and A are
+    # indistinguishable at the 0.99 level.
+    pose = np.zeros(3)
+    k1, _ = jacobians_fd(np.asarray(a.mean), pose)
+    e = np.array([4.1, 0.0]) - h(np.asarray(a.mean), pose)
+    d2_a = float(e @ np.linalg.solve(k1 @ a.cov @ k1.T + MERGE_SD, e))
+    assert d2_a == pytest.approx(2.0) and d2_a < chi2.ppf(0.99, 2)  # A could take it, but ...
+    mean_d, cov_d = update_object_position(d.mean, d.cov, pose, zero, [4.1, 0.0], MERGE_SD)
+    np.testing.assert_allclose(mean_d, d.mean, atol=1e-12)  # ... to D its d2 is 0
+    d_upd = _mo(id=1, mean=mean_d, cov=cov_d, class_probs=[1 / 3] * 3)
+    assert _merge_d2(a, d_upd) < chi2.ppf(0.99, 2)
+
+    res = om.update([det], [0.0, 0.0, 0.0], zero, time=5.0)
+    assert res == ObjectMapUpdate(created=(), updated=(0,), assignment=(0,), merged=((0, 1),))
+    assert len(om) == 1 and 1 not in om and om.next_id == 2
+    o = om[0]
+    mean, cov = _product((np.asarray(a.mean), np.asarray(a.cov)), (mean_d, cov_d))
+    np.testing.assert_allclose(o.mean, mean, rtol=1e-12)
+    np.testing.assert_allclose(o.cov, cov, rtol=1e-10)
+    p_d = om.detector_model.update(d.class_probs, det.confidences)
+    np.testing.assert_allclose(o.class_probs, a.class_probs * p_d / (a.class_probs @ p_d), rtol=1e-12)
+    assert (o.n_observations, o.last_seen, o.room_id) == (52, 5.0, 4)
+
+    # Without merging the duplicate stays.
+    off = ObjectMap.from_objects(("a", "b", "c"), [a, d], merge=False)
+    res = off.update([det], [0.0, 0.0, 0.0], zero, time=5.0)
+    assert res.updated == (1,) and res.merged == () and len(off) == 2 and not off.merge
+
+
+def test_merge_chains_and_reports_surviving_ids() -> None:
+    """D merges with B (nearest) first; the result then with A. The product is order-free."""
+    a, d, det = _duplicate_pair()
+    b = _mo(id=2, mean=[4.2, 0.02], cov=np.eye(2) * 0.01, class_probs=[0.5, 0.3, 0.2], last_seen=1.0)
+    om = ObjectMap.from_objects(("a", "b", "c"), [a, d, b])
+    res = om.update([det], [0.0, 0.0, 0.0], np.zeros((3, 3)), time=5.0)
+    assert res.merged == ((1, 2), (0, 1))
+    assert res.updated == (0,) and res.assignment == (0,)
+    assert [o.id for o in om.objects] == [0]
+    mean_d, cov_d = update_object_position(d.mean, d.cov, [0, 0, 0], np.zeros((3, 3)), [4.1, 0.0], MERGE_SD)
+    mean, cov = _product(*[(np.asarray(o.mean), np.asarray(o.cov)) for o in (a, b)], (mean_d, cov_d))
+    np.testing.assert_allclose(om[0].mean, mean, rtol=1e-12)
+    np.testing.assert_allclose(om[0].cov, cov, rtol=1e-10)
+    assert om[0].n_observations == 53
+
+
+def test_objects_seen_in_one_frame_are_never_merged() -> None:
+    a, d, det = _duplicate_pair()
+    zero = np.zeros((3, 3))
+    om = ObjectMap.from_objects(("a", "b", "c"), [a, d])
+    # Frame 1: the detector reports two objects, one at each.
+    both = [Detection(range=4.0, bearing=0.0, meas_cov=MERGE_SD, confidences=[0.5, 0.3, 0.2]), det]
+    res = om.update(both, [0.0, 0.0, 0.0], zero, time=4.0)
+    assert res.assignment == (0, 1) and res.merged == ()
+    after = om.objects
+    # Frame 2: only D's detection. The pair is indistinguishable, but was seen as two.
+    res = om.update([det], [0.0, 0.0, 0.0], zero, time=5.0)
+    assert res.updated == (1,) and res.merged == () and len(om) == 2
+    # A map restored from the same objects has no such memory, and merges them.
+    restored = ObjectMap.from_objects(("a", "b", "c"), after)
+    assert restored.update([det], [0.0, 0.0, 0.0], zero, time=5.0).merged == ((0, 1),)
+
+
+def test_class_incompatible_objects_are_not_merged() -> None:
+    sharp = DirichletDetectorModel(alphas=np.ones((3, 3)) + 20 * np.eye(3))
+    a, d, det = _duplicate_pair()
+    a = _mo(**{**a.to_dict(), "class_probs": [0.9998, 1e-4, 1e-4]})
+    d = _mo(**{**d.to_dict(), "class_probs": [1e-4, 0.9998, 1e-4]})
+    det = Detection(range=4.1, bearing=0.0, meas_cov=MERGE_SD, confidences=[0.1, 0.8, 0.1])
+    om = ObjectMap.from_objects(("a", "b", "c"), [a, d], detector_model=sharp)
+    res = om.update([det], [0.0, 0.0, 0.0], np.zeros((3, 3)), time=5.0)
+    assert res.updated == (1,) and res.merged == () and len(om) == 2
+    # Disjoint class supports are never merged, even with the class gate off.
+    a0 = _mo(**{**a.to_dict(), "class_probs": [1.0, 0.0, 0.0]})
+    d0 = _mo(**{**d.to_dict(), "class_probs": [0.0, 1.0, 0.0]})
+    lax = ObjectMap.from_objects(("a", "b", "c"), [a0, d0], detector_model=sharp, min_class_overlap=0.0)
+    res = lax.update([det], [0.0, 0.0, 0.0], np.zeros((3, 3)), time=5.0)
+    assert res.updated == (1,) and res.merged == () and len(lax) == 2
+
+
+def test_gate_parameter_errors_and_defaults() -> None:
+    with pytest.raises(ValueError, match=r"new_object_gate_probability must be >= gate_probability, got "
+                       r"new_object_gate_probability=0.9 < gate_probability=0.99"):
+        ObjectMap(("a",), new_object_gate_probability=0.9)
+    for bad in (0.0, 1.0, float("nan")):
+        with pytest.raises(ValueError, match=r"new_object_gate_probability must (lie in \(0, 1\)|be finite)"):
+            ObjectMap(("a",), new_object_gate_probability=bad)
+    with pytest.raises(ValueError, match="new_object_gate_probability=0.995 < gate_probability=0.999"):
+        ObjectMap.from_objects(("a",), [], gate_probability=0.999, new_object_gate_probability=0.995)
+    om, pose, pose_cov = _one_object_map()
+    det = _det(h(np.array([4.0, 1.0]), pose), [1, 1, 1])
+    with pytest.raises(ValueError, match="new_object_gate_probability=0.5 < gate_probability=0.99"):
+        associate([det], om.objects, pose, pose_cov, detector_model=om.detector_model,
+                  new_object_gate_probability=0.5)
+    with pytest.raises(ValueError, match=r"gate_probability must lie in \(0, 1\), got 0.0"):
+        associate([det], om.objects, pose, pose_cov, detector_model=om.detector_model, gate_probability=0.0)
+    # The default second gate is 0.99999, or the first gate if that is wider.
+    assert ObjectMap(("a",)).new_object_gate_probability == 0.99999
+    wide = ObjectMap(("a",), gate_probability=0.999999)
+    assert wide.new_object_gate_probability == 0.999999 and wide.new_object_gate == wide.gate
+    single = ObjectMap(("a",), new_object_gate_probability=0.99)
+    assert single.new_object_gate == single.gate == pytest.approx(chi2.ppf(0.99, 2))
+    assert ObjectMap.from_objects(("a",), [], new_object_gate_probability=0.9999).new_object_gate == (
+        pytest.approx(chi2.ppf(0.9999, 2)))

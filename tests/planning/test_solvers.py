@@ -300,49 +300,67 @@ def test_solver_kernels_py_func_match_jit():
 
     m = _model_args(mdp)
     ip, ix = _predecessors(mdp)
+    n = mdp.n_states
+    names = ("predecessor_csr", "relaxation_bound", "value_iteration", "lrtdp", "rtdp",
+             "greedy_closure", "error_bound", "greedy_all", "repair_upper_bound")
     results = []
-    for fn_csr, fn_rb, fn_vi, fn_lr, fn_rt, fn_gc, fn_ga in zip(
-            *(_kernel_variants(k) for k in (
-                _kernels.predecessor_csr, _kernels.relaxation_bound, _kernels.value_iteration,
-                _kernels.lrtdp, _kernels.rtdp, _kernels.greedy_closure, _kernels.greedy_all))):
-        ip2 = np.zeros(mdp.n_states + 1, np.int64)
-        ix2 = np.empty(mdp.n_states * 24, np.int32)
-        nnz = fn_csr(mdp.next_state, mdp.prob, mdp.nbr, True, mdp.terminal, ip2, ix2)
-        ip3 = np.zeros(mdp.n_states + 1, np.int64)
-        ix3 = np.empty(mdp.n_states * 24, np.int32)
-        nnz3 = fn_csr(mdp.next_state, mdp.prob, mdp.nbr, False, mdp.terminal, ip3, ix3)
+    for variant in ("jit", "py_func"):
+        k = {name: getattr(_kernels, name) for name in names}
+        if variant == "py_func":
+            if not hasattr(k["lrtdp"], "py_func"):
+                continue  # NUMBA_DISABLE_JIT=1: the kernels are plain functions already
+            k = {name: fn.py_func for name, fn in k.items()}
+        ip2 = np.zeros(n + 1, np.int64)
+        ix2 = np.empty(n * 24, np.int32)
+        nnz = k["predecessor_csr"](mdp.next_state, mdp.prob, mdp.nbr, True, mdp.terminal, ip2,
+                                   ix2)
+        ip3 = np.zeros(n + 1, np.int64)
+        ix3 = np.empty(n * 24, np.int32)
+        nnz3 = k["predecessor_csr"](mdp.next_state, mdp.prob, mdp.nbr, False, mdp.terminal,
+                                    ip3, ix3)
         np.testing.assert_array_equal(ip2, ip3)
         np.testing.assert_array_equal(np.sort(ix2[:nnz]), np.sort(ix3[:nnz3]))
         src = np.where(mdp.terminal, mdp.reward, 0.0)
-        h = np.empty(mdp.n_states)
-        fn_rb(ip, ix, mdp.terminal, src, 0.9, -1, 0.0, h)
+        h = np.empty(n)
+        k["relaxation_bound"](ip, ix, mdp.terminal, src, 0.9, -1, 0.0, h)
         out = [ip2, ix2[:nnz], h]
         for structured in (True, False):
             mm = (*m[:5], structured)
             v = h.copy()
             st_ = np.zeros(4)
-            out.append(fn_vi(np.arange(mdp.n_states), 0, *mm, mdp.reward, mdp.terminal, 0.9, v,
-                             1e-8, 1e-300, 500, st_))
-            out += [v, st_]
+            out.append(k["value_iteration"](np.arange(n), 0, *mm, mdp.reward, mdp.terminal,
+                                            0.9, v, 1e-8, 1e-300, 500, st_))
+            out += [v.copy(), st_]
             v = h.copy()
             solved = np.array(mdp.terminal)
             st_ = np.zeros(4)
-            out.append(fn_lr(0, *mm, mdp.reward, mdp.terminal, 0.9, v, solved, 1e-8, 1e-300,
-                             10_000, 500, np.random.default_rng(3), st_))
-            pol = np.full(mdp.n_states, -1, np.int8)
-            out += [v, solved, st_, fn_gc(0, *mm, mdp.reward, mdp.terminal, 0.9, v, pol, st_),
-                    pol]
-            pol2 = np.full(mdp.n_states, -1, np.int8)
-            out += [fn_ga(*mm, mdp.reward, mdp.terminal, 0.9, v, pol2), pol2]
+            out.append(k["lrtdp"](0, *mm, mdp.reward, mdp.terminal, 0.9, v, solved, 1e-8,
+                                  1e-300, 1e-9, 10_000, 500, np.random.default_rng(3), st_))
+            pol = np.full(n, -1, np.int8)
+            closure = np.empty(n, np.int64)
+            rho = np.zeros(n)
+            cnt = k["greedy_closure"](0, *mm, mdp.reward, mdp.terminal, 0.9, v, pol, closure,
+                                      rho)
+            bound = k["error_bound"](0, *m[:5], structured, mdp.terminal, 0.9, v, pol,
+                                     closure, cnt, rho, 0.0, 100)
+            out += [v, solved, st_, cnt, pol, closure[:cnt], bound]
+            pol2 = np.full(n, -1, np.int8)
+            out += [k["greedy_all"](*mm, mdp.reward, mdp.terminal, 0.9, v, pol2), pol2]
             v = h.copy()
             st_ = np.zeros(4)
-            out.append(fn_rt(0, *mm, mdp.reward, mdp.terminal, 0.9, v, 1e-6, 1e-300, 300, 500, 8,
-                             np.random.default_rng(3), st_))
+            out.append(k["rtdp"](0, *mm, mdp.reward, mdp.terminal, 0.9, v, 1e-6, 1e-300, 300,
+                                 500, 8, np.random.default_rng(3), st_))
             out += [v, st_]
+            u = np.minimum(h, 0.01)
+            u[mdp.terminal] = 0
+            out += [k["repair_upper_bound"](ip, ix, *mm, mdp.reward, mdp.terminal, 0.9, h, u,
+                                            1e-12), u]
         results.append(out)
     for other in results[1:]:
+        assert len(other) == len(results[0])
         for a, b in zip(results[0], other):
             np.testing.assert_array_equal(a, b)
-    # the structured fast path and the general tensor give the same values
+    # the structured fast path and the general tensor give the same VI values
     r0 = results[0]
-    np.testing.assert_allclose(r0[4], r0[4 + (len(r0) - 3) // 2], rtol=1e-12)
+    half = (len(r0) - 3) // 2
+    np.testing.assert_allclose(r0[4], r0[4 + half], rtol=1e-12)

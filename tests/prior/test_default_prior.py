@@ -76,22 +76,23 @@ def test_no_evidence_gives_the_room_prior(prior):
 
 
 def test_held_back_rooms_get_their_room_type_first(houses):
-    """Train on 20 houses (every 6th house held back), rank the held-back rooms' types."""
+    """6-fold split of the 24 houses: learn on 20, rank the room types of the other 4's rooms."""
     names = sorted(houses)
-    test_names = names[2::6]
-    train = [room for n in names if n not in test_names for room in houses[n]]
-    learned = SemanticPrior.from_rooms(train)
     hits = total = 0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # classes the training houses never hold
-        for n in test_names:
-            for room_type, classes in houses[n]:
-                total += 1
-                hits += next(iter(learned.room_type_posterior(classes))) == room_type
-    assert total >= 12
-    # Measured 15 / 15 on this split and 76 / 84 (0.90) over a 6-fold split of all houses
-    # (benchmarks/bench_prior.py --held-back); chance is about 0.25.
-    assert hits / total >= 0.8, f"{hits} of {total} held-back rooms ranked first"
+    for fold in range(6):
+        held_back = names[fold::6]
+        train = [room for n in names if n not in held_back for room in houses[n]]
+        learned = SemanticPrior.from_rooms(train)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # classes the training houses never hold
+            for n in held_back:
+                for room_type, classes in houses[n]:
+                    total += 1
+                    hits += next(iter(learned.room_type_posterior(classes))) == room_type
+    assert total == 84
+    # Measured 76 / 84 = 0.905 (alpha = 0.5; chance is about 0.25); the misses are living
+    # rooms taken for bedrooms. benchmarks/bench_prior.py --held-back prints the figures.
+    assert hits / total >= 0.85, f"{hits} of {total} held-back rooms ranked first"
 
 
 def test_rebuilding_the_default_prior_gives_the_same_file(shared_data, tmp_path):

@@ -150,7 +150,7 @@ def _mi(n_pair, n_single, n, alpha, i, j):
 @settings(max_examples=25)
 @given(room_datasets(), st.sampled_from([0.1, 0.5, 2.0]))
 def test_chow_liu_maximises_total_mutual_information(rooms, alpha):
-    n_pair, n_single, classes = cooccurrence_counts(rooms, CLASSES[:4])
+    n_pair, n_single, _ = cooccurrence_counts(rooms, CLASSES[:4])
     n = float(len(rooms))
     order, parent = chow_liu_tree(n_pair, n_single, n, alpha)
     assert sorted(order) == list(range(4)) and parent[order[0]] == -1

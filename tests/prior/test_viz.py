@@ -1,20 +1,24 @@
-"""The network plot helper (skipped without the viz extra)."""
+"""The network plot helper (drawing tests skipped without the viz extra)."""
 
 from __future__ import annotations
+
+import sys
 
 import pytest
 
 from semsearch.prior import SemanticPrior
+from semsearch.prior.viz import plot_network, tree_layout
 
-pytest.importorskip("matplotlib")
-
-from semsearch.prior.viz import plot_network, tree_layout  # noqa: E402
+ROOMS = [
+    ("Kitchen", {"Fridge", "Sink", "Microwave"}),
+    ("Kitchen", {"Fridge", "Sink"}),
+    ("Kitchen", {"Fridge"}),
+]
 
 
 def test_plot_network_draws_every_class_and_edge():
-    rooms = [("Kitchen", {"Fridge", "Sink", "Microwave"}), ("Kitchen", {"Fridge", "Sink"}),
-             ("Kitchen", {"Fridge"})]
-    prior = SemanticPrior.from_rooms(rooms)
+    pytest.importorskip("matplotlib")
+    prior = SemanticPrior.from_rooms(ROOMS)
     ax = plot_network(prior, "Kitchen")
     net = prior.room_network("Kitchen")
     assert sorted(t.get_text() for t in ax.texts) == sorted(net.classes)
@@ -27,3 +31,10 @@ def test_plot_network_draws_every_class_and_edge():
         plot_network(prior)
     with pytest.raises(TypeError, match="network must be"):
         plot_network("Kitchen")
+
+
+def test_missing_matplotlib_names_the_viz_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    prior = SemanticPrior.from_rooms(ROOMS)
+    with pytest.raises(ImportError, match=r"semsearch\[viz\]"):
+        plot_network(prior, "Kitchen")

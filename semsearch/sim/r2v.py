@@ -1,0 +1,397 @@
+"""Worlds from R2V floor plans (Liu et al., "Raster-to-Vector", ICCV 2017; LIFULL HOME'S plans).
+
+One record (a line of ``r2v_floorplans.jsonl``) has ``walls`` and ``doors_segments`` as
+``[x0, y0, x1, y1]`` in image pixels (y down), ``meters_per_px_estimate``, ``rooms`` with a
+``type`` and a ``polygon`` in pixels (flood fill between walls and doors), and ``objects``:
+the plan's fixtures with a ``class``, a ``bbox`` ``[x0, y0, x1, y1]``, a ``position`` and a
+``room``.
+
+Frame: ``x = (px - px_min) * s``, ``y = (py_max - py) * s`` [m] with ``s`` the scale
+[m/px] and ``px_min``, ``py_max`` the walls' extreme pixel coordinates: the image's y axis
+is flipped, so the world is the plan seen from above, not mirrored.
+
+What becomes what (the rules of :mod:`semsearch.sim.world`):
+
+- floor: the room polygons grown by ``polygon_gap_px`` (3 px) so they reach the wall lines
+  (the flood fill stops a few pixels short of them); everything else, including regions the
+  annotation left unlabelled, is outside and occupied;
+- walls: bands of ``wall_thickness`` (0.1 m) around every wall segment;
+- doors: a door segment whose two sides (probed ``0.3 m`` off its midpoint) are both floor
+  is cut through the walls and listed; others (entrances, balcony windows drawn as doors on
+  the outer wall) stay closed;
+- rooms: their type through :data:`R2V_ROOM_TYPES`; a ``+``-joined open plan takes the
+  first of its parts in the order of :data:`R2V_JOINED_PRIORITY` (a kitchen-living room
+  is a Kitchen: its fixtures are kitchen fixtures);
+- objects: the fixtures, class through :data:`R2V_FIXTURE_CLASSES` (their own name where
+  ProcTHOR has no such class), footprint the bbox (yaw 0), height 0. Fixtures named in
+  ``obstacles`` (default :data:`R2V_OBSTACLES`: toilets, bathtubs, cooking counters) block;
+  the rest (basins, entrances, stairs, special symbols) do not.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Collection, Iterator, Mapping
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from scipy import ndimage as ndi
+
+from semsearch._validation import _short, check_finite_scalar, check_positive
+from semsearch.sim.world import (
+    World,
+    _band_mask,
+    _polygon_mask,
+    _RawObject,
+    _wall_half,
+    assemble_world,
+    grid_geometry,
+)
+
+__all__ = [
+    "R2V_FIXTURE_CLASSES",
+    "R2V_JOINED_PRIORITY",
+    "R2V_OBSTACLES",
+    "R2V_ROOM_TYPES",
+    "load_r2v",
+    "read_r2v",
+]
+
+#: R2V room type -> ProcTHOR room type (CamelCase of its own name where ProcTHOR has none).
+R2V_ROOM_TYPES: Mapping[str, str] = MappingProxyType(
+    {
+        "bathroom": "Bathroom",
+        "washing_room": "Bathroom",
+        "bedroom": "Bedroom",
+        "kitchen": "Kitchen",
+        "living_room": "LivingRoom",
+        "hallway": "Hallway",
+        "closet": "Closet",
+        "balcony": "Balcony",
+        "other": "Other",
+    }
+)
+
+#: The part that names a ``+``-joined open plan (first match wins).
+R2V_JOINED_PRIORITY = (
+    "Kitchen",
+    "Bathroom",
+    "LivingRoom",
+    "Bedroom",
+    "Hallway",
+    "Closet",
+    "Balcony",
+    "Other",
+)
+
+#: R2V fixture -> ProcTHOR / AI2-THOR class; fixtures not listed keep their own name.
+R2V_FIXTURE_CLASSES: Mapping[str, str] = MappingProxyType(
+    {
+        "toilet": "Toilet",
+        "washing_basin": "Sink",
+        "bathtub": "Bathtub",
+        "cooking_counter": "CounterTop",
+    }
+)
+
+#: Fixtures (R2V names) whose bbox is an obstacle by default.
+R2V_OBSTACLES = frozenset({"toilet", "bathtub", "cooking_counter"})
+
+
+def read_r2v(path: str | os.PathLike[str]) -> Iterator[dict[str, Any]]:
+    """The records of an R2V ``.jsonl`` file, one dict per non-empty line, in file order."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"path not found: {str(p)!r}")
+    with open(p, encoding="utf-8") as fh:
+        for n, line in enumerate(fh, 1):
+            if line.strip():
+                try:
+                    yield json.loads(line)
+                except json.JSONDecodeError as exc:
+                    raise ValueError(f"line {n} of {str(p)!r} is not valid JSON: {exc}") from exc
+
+
+def room_type(r2v_type: str) -> str:
+    """The ProcTHOR-style room type of an R2V room type (``+``-joined allowed).
+
+    Examples
+    --------
+    >>> room_type("kitchen+living_room"), room_type("bedroom"), room_type("garage")
+    ('Kitchen', 'Bedroom', 'Garage')
+    """
+    parts = [R2V_ROOM_TYPES.get(p, _camel(p)) for p in str(r2v_type).split("+") if p]
+    if not parts:
+        return "Other"
+    for name in R2V_JOINED_PRIORITY:
+        if name in parts:
+            return name
+    return parts[0]
+
+
+def _camel(name: str) -> str:
+    return "".join(w[:1].upper() + w[1:] for w in name.replace("-", "_").split("_") if w) or "Other"
+
+
+def _segments(value: Any, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64).reshape(-1, 4)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"record field {what!r} must be a list of [x0, y0, x1, y1], got {_short(value)}") from exc
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"record field {what!r} must be finite, got {_short(value)}")
+    return arr
+
+
+def _floor_and_rooms(
+    labels: np.ndarray,
+    walls: np.ndarray,
+    doors: np.ndarray,
+    shape: tuple[int, int],
+    res: float,
+    origin: tuple[float, float],
+    wall_thickness: float,
+    gap: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The building's floor and the room labels grown over it up to the walls.
+
+    Outside = the space that is not wall (all doors closed) and is connected to the grid's
+    border; floor = the rest, not wall, plus the room polygons grown by ``gap`` [m] (should a
+    wall line leave a hole, the rooms still get their polygon). Labels spread from the
+    polygons over the floor without crossing walls (a watershed on flat ground); floor
+    reached by no room (an unlabelled region) stays 0.
+    """
+    from skimage.segmentation import watershed
+
+    half = _wall_half(wall_thickness, res)
+    closed = _band_mask(shape, res, origin, np.concatenate([walls, doors]).reshape(-1, 2, 2), half)
+    open_space, n = ndi.label(~closed)
+    border = np.unique(
+        np.concatenate(
+            [open_space[0, :], open_space[-1, :], open_space[:, 0], open_space[:, -1]]
+        )
+    )
+    outside = np.isin(open_space, border[border > 0])
+    grown = labels.copy()
+    if gap > 0 and labels.any():
+        dist, (ir, ic) = ndi.distance_transform_edt(labels == 0, return_indices=True)
+        near = (labels == 0) & (dist <= gap / res + 0.5)
+        grown[near] = labels[ir[near], ic[near]]
+    floor = (~outside & ~closed) | (grown > 0)
+    spread = watershed(np.zeros(shape, dtype=np.float64), markers=grown, mask=floor & ~closed)
+    out = np.where(grown > 0, grown, spread).astype(np.int32)
+    return floor | (out > 0), out
+
+
+def load_r2v(
+    record: Mapping[str, Any],
+    resolution: float = 0.05,
+    *,
+    meters_per_px: float | None = None,
+    wall_thickness: float = 0.1,
+    polygon_gap_px: float = 3.0,
+    obstacles: Collection[str] = R2V_OBSTACLES,
+    robot_radius: float | None = 0.18,
+) -> World:
+    """Load one R2V floor-plan record as a :class:`~semsearch.sim.world.World`.
+
+    Parameters
+    ----------
+    record : mapping
+        One parsed line of ``r2v_floorplans.jsonl`` (see :func:`read_r2v`).
+    resolution : float
+        Cell side [m], > 0.
+    meters_per_px : float, optional
+        Scale [m/px]; default the record's ``meters_per_px_estimate``.
+    wall_thickness : float
+        Width of the wall bands [m], > 0.
+    polygon_gap_px : float
+        How far [px] the room polygons are grown to reach the wall lines, >= 0.
+    obstacles : collection of str
+        R2V fixture names whose bbox blocks (default :data:`R2V_OBSTACLES`).
+    robot_radius : float or None
+        Keep only what a disc robot of this radius [m] can reach (see Notes); ``None``
+        keeps the plan as drawn.
+
+    Returns
+    -------
+    World
+        Named by the record's ``id``, without episodes.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a record that lacks a field or has a malformed one; the message names it.
+
+    Notes
+    -----
+    The plans are annotations of images: some hold two flats, rooms whose door was not
+    drawn, or specks of a few square centimetres typed "other". With ``robot_radius`` set
+    (the default 0.18 m), the world keeps the free space connected to the largest region
+    where such a robot can go (:meth:`World.navigable_mask`); free space not connected to
+    it becomes occupied, with its rooms and objects. A room left with no navigable cell (a
+    speck, a closet behind a door narrower than the robot) loses its label (0) and type; its
+    cells stay as they are. Every remaining room can then be entered.
+
+    Examples
+    --------
+    >>> rec = {"id": "two_rooms", "meters_per_px_estimate": 0.02,
+    ...        "walls": [[0, 0, 400, 0], [400, 0, 400, 200], [400, 200, 0, 200],
+    ...                  [0, 200, 0, 0], [200, 0, 200, 200]],
+    ...        "doors_segments": [[200, 80, 200, 130]],
+    ...        "rooms": [{"id": "room|1", "type": "bedroom",
+    ...                   "polygon": [[3, 3], [197, 3], [197, 197], [3, 197]]},
+    ...                  {"id": "room|2", "type": "kitchen+living_room",
+    ...                   "polygon": [[203, 3], [397, 3], [397, 197], [203, 197]]}],
+    ...        "objects": [{"class": "toilet", "bbox": [20, 20, 50, 60], "room": "room|1"}]}
+    >>> w = load_r2v(rec)
+    >>> w.room_types, len(w.doors), w.objects[0].cls, w.objects[0].size.tolist()
+    ({1: 'Bedroom', 2: 'Kitchen'}, 1, 'Toilet', [0.6, 0.8])
+    """
+    if not isinstance(record, Mapping):
+        raise TypeError(f"record must be a mapping (a parsed R2V line), got {_short(record)}")
+    for key in ("walls", "rooms"):
+        if key not in record:
+            raise ValueError(f"record lacks the field {key!r}")
+    res = check_positive("resolution", resolution, "m")
+    if meters_per_px is None:
+        if "meters_per_px_estimate" not in record:
+            raise ValueError("record lacks 'meters_per_px_estimate'; pass meters_per_px")
+        scale = check_positive("record['meters_per_px_estimate']", record["meters_per_px_estimate"], "m/px")
+    else:
+        scale = check_positive("meters_per_px", meters_per_px, "m/px")
+    gap = check_finite_scalar("polygon_gap_px", polygon_gap_px)
+    if gap < 0.0:
+        raise ValueError(f"polygon_gap_px must be >= 0 [px], got {gap!r}")
+    walls_px = _segments(record["walls"], "walls")
+    if walls_px.shape[0] == 0:
+        raise ValueError("record field 'walls' must not be empty")
+    doors_px = _segments(record.get("doors_segments") or [], "doors_segments")
+    px_min = float(walls_px[:, [0, 2]].min())
+    py_max = float(walls_px[:, [1, 3]].max())
+
+    def to_world(px: np.ndarray) -> np.ndarray:
+        a = np.asarray(px, dtype=np.float64).reshape(-1, 2)
+        return np.column_stack(((a[:, 0] - px_min) * scale, (py_max - a[:, 1]) * scale))
+
+    walls = to_world(walls_px.reshape(-1, 2)).reshape(-1, 2, 2)
+    doors = to_world(doors_px.reshape(-1, 2)).reshape(-1, 2, 2)
+    pts = walls.reshape(-1, 2)
+    polygons = []
+    types: dict[int, str] = {}
+    index: dict[str, int] = {}
+    for k, room in enumerate(record["rooms"]):
+        poly = room.get("polygon") if isinstance(room, Mapping) else None
+        if not isinstance(poly, list) or len(poly) < 3:
+            raise ValueError(f"rooms[{k}].polygon must list >= 3 [x, y] vertices, got {_short(poly)}")
+        polygons.append(to_world(poly))
+        types[k + 1] = room_type(room.get("type", "other"))
+        index[str(room.get("id", k))] = k + 1
+        pts = np.concatenate([pts, polygons[-1]])
+    origin, shape = grid_geometry(pts.min(axis=0), pts.max(axis=0), res, margin=0.25)
+
+    labels = np.zeros(shape, dtype=np.int32)
+    for k, poly in enumerate(polygons):
+        labels[_polygon_mask(shape, res, origin, poly)] = k + 1
+    inside, labels = _floor_and_rooms(labels, walls, doors, shape, res, origin, wall_thickness, gap * scale)
+
+    # Interior doors: both sides of the midpoint are floor.
+    keep = []
+    probe = 0.3
+    for seg in doors:
+        d = seg[1] - seg[0]
+        length = float(np.hypot(*d))
+        if length == 0.0:
+            continue
+        n = np.array([-d[1], d[0]]) / length
+        mid = 0.5 * (seg[0] + seg[1])
+        sides = np.array([mid + probe * n, mid - probe * n])
+        col = np.floor((sides[:, 0] - origin[0]) / res).astype(int)
+        row = np.floor((sides[:, 1] - origin[1]) / res).astype(int)
+        ok = (row >= 0) & (row < shape[0]) & (col >= 0) & (col < shape[1])
+        if ok.all() and inside[row, col].all():
+            keep.append(seg)
+
+    block = {str(o) for o in obstacles}
+    raw = []
+    for k, obj in enumerate(record.get("objects") or []):
+        if not isinstance(obj, Mapping) or "class" not in obj:
+            raise ValueError(f"objects[{k}] must be a mapping with a 'class', got {_short(obj)}")
+        name = str(obj["class"])
+        bbox = obj.get("bbox")
+        if bbox is not None:
+            b = _segments(bbox, f"objects[{k}].bbox").reshape(4)
+            corners = to_world(b.reshape(2, 2))
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+            centre = 0.5 * (lo + hi)
+            size = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+        elif "position" in obj:
+            centre = to_world(_segments(list(obj["position"]) * 2, f"objects[{k}].position")[0, :2])[0]
+            size = (0.3, 0.3)
+        else:
+            raise ValueError(f"objects[{k}] must have a 'bbox' or a 'position', got {_short(obj)}")
+        raw.append(
+            _RawObject(
+                cls=R2V_FIXTURE_CLASSES.get(name, name),
+                xy=(float(centre[0]), float(centre[1])),
+                size=size,
+                obstacle=name in block,
+                room=index.get(str(obj.get("room")), -1),
+            )
+        )
+    world = assemble_world(
+        name=str(record.get("id") or "r2v_plan"),
+        resolution=res,
+        origin=origin,
+        shape=shape,
+        room_labels=labels,
+        room_types=types,
+        inside=inside,
+        walls=walls,
+        wall_thickness=wall_thickness,
+        doors=np.array(keep).reshape(-1, 2, 2),
+        objects=raw,
+    )
+    if robot_radius is None:
+        return world
+    return _prune_unreachable(world, check_positive("robot_radius", robot_radius, "m"))
+
+
+def _prune_unreachable(world: World, robot_radius: float) -> World:
+    """The part of ``world`` a robot of ``robot_radius`` [m] reaches (``load_r2v`` Notes)."""
+    from dataclasses import replace
+
+    from semsearch.mapping.rooms import room_at
+
+    nav = world.navigable_mask(robot_radius)
+    free = world.free_mask()
+    comp, _ = ndi.label(free, structure=np.ones((3, 3), dtype=bool))
+    keep_ids = np.unique(comp[nav])
+    keep = np.isin(comp, keep_ids[keep_ids > 0]) if nav.any() else free
+    occ = np.asarray(world.occupancy.data).copy()
+    occ[free & ~keep] = 1
+    labels = np.asarray(world.rooms).copy()
+    labels[free & ~keep] = 0
+    reached = set(np.unique(labels[nav]).tolist()) - {0}
+    labels[~np.isin(labels, sorted(reached))] = 0
+    types = {k: v for k, v in world.room_types.items() if k in reached}
+    grid = world.occupancy.with_data(occ)
+    objects = []
+    for o in world.objects:
+        rc = grid.world_to_cell(o.xy)
+        r, c = int(rc[0, 0]), int(rc[0, 1])
+        if free[r, c] and not keep[r, c]:
+            continue
+        if not free[r, c]:
+            # On an obstacle: kept when a kept free cell lies within 1 m.
+            rad = int(np.ceil(1.0 / grid.resolution))
+            win = keep[max(r - rad, 0) : r + rad + 1, max(c - rad, 0) : c + rad + 1]
+            if not win.any():
+                continue
+        room = o.room_id if o.room_id in reached else int(room_at(labels, rc)[0])
+        objects.append(replace(o, room_id=room))
+    return replace(world, occupancy=grid, rooms=labels, room_types=types, objects=tuple(objects))

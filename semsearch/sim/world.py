@@ -1,0 +1,815 @@
+"""The ground-truth world the simulator plays: true occupancy, rooms, objects, doors.
+
+Decisions, written once (the loaders in :mod:`semsearch.sim.procthor`,
+:mod:`semsearch.sim.r2v`, :mod:`semsearch.sim.scenario` and the generator
+:mod:`semsearch.sim.generate` all follow them):
+
+- ``occupancy`` holds only 0 (free) and 1 (occupied) for the built-in loaders. The outside
+  of the building is **occupied**, so the robot cannot drive out and a range ray that leaves
+  through an opening ends there; nothing outside is ever free. A scenario file may bring a
+  map with unknown (-1) cells; they are not free (not traversable).
+- Walls are occupied bands around the wall lines: a cell is a wall cell when its centre lies
+  within ``max(wall_thickness / 2, 0.75 * resolution)`` of the segment (default
+  ``wall_thickness`` 0.1 m). The floor ``0.75 * resolution`` keeps any wall closed to
+  8-connected motion at coarse resolutions (two diagonal neighbours are at most
+  ``sqrt(2) * resolution`` apart).
+- Doors are cut through the walls: the cells whose centres lie within the door segment's
+  extent along the wall and within ``half_thickness + resolution`` across it are freed.
+  ``doors`` lists only interior doors (each joins two rooms); doors to the outside stay
+  closed and are not listed.
+- Room labels: ``rooms`` is the room polygons rasterised (a cell belongs to a room when its
+  centre lies inside the polygon), 0 on the walls that remain after the doors are cut and
+  outside. Cells under furniture keep their room.
+- Objects whose ``obstacle`` flag is set (floor furniture: beds, sofas, tables, fridges,
+  counters...) have their footprint (a ``size`` rectangle rotated by ``yaw``, every cell
+  whose centre falls in it, at least the centre cell) marked occupied, so they block the
+  robot and the range sensor. Objects standing on others (``parent`` != 0) and objects on
+  walls are not obstacles. An object's ``xy`` lies on a free cell, on its own footprint, or on
+  the footprint of the object it stands on; a loader moves any other object (a painting
+  whose centre falls in the wall band) to the nearest free cell of its room and says so in
+  the object's Notes. A sensor's line of sight to an obstacle object (or to an object on
+  one) should therefore stop at the first cell of :meth:`World.footprint_labels` that belongs
+  to it or to its parent, not require free cells up to ``xy``.
+
+Examples
+--------
+>>> import numpy as np
+>>> from semsearch.sim import generate_house
+>>> world = generate_house(0)
+>>> world.occupancy.resolution, sorted(set(world.room_types.values()))[:2]
+(0.05, ['Bathroom', 'Bedroom'])
+>>> len(world.objects_of_class("Television")) >= 1
+True
+>>> pose = world.sample_start(np.random.default_rng(1))
+>>> bool(world.navigable_mask()[tuple(world.occupancy.world_to_cell(pose[:2])[0])])
+True
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage as ndi
+
+from semsearch._io import atomic_write
+from semsearch._validation import (
+    _short,
+    as_float_array,
+    check_finite_scalar,
+    check_positive,
+    check_rng,
+    readonly,
+)
+from semsearch.mapping.grid import FREE, OCCUPIED, OccupancyGrid
+
+__all__ = ["DEFAULT_OBJECT_SIZE", "Episode", "World", "WorldObject", "footprint_corners"]
+
+#: Footprint [m] given to an object whose size is unknown.
+DEFAULT_OBJECT_SIZE = (0.3, 0.3)
+
+FORMAT_NAME = "semsearch.World"
+FORMAT_VERSION = 1
+
+_CONN8 = np.ones((3, 3), dtype=bool)
+
+
+def _wrap(angle: float) -> float:
+    """``angle`` [rad] wrapped to (-pi, pi]."""
+    a = math.remainder(angle, 2.0 * math.pi)
+    return math.pi if a == -math.pi else a
+
+
+def _check_int(name: str, value: Any, low: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an int, got {_short(value)} ({type(value).__name__})")
+    out = int(value)
+    if low is not None and out < low:
+        raise ValueError(f"{name} must be >= {low}, got {out}")
+    return out
+
+
+def _check_name(name: str, value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise ValueError(f"{name} must be a non-empty string, got {_short(value)}")
+    return value
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class WorldObject:
+    """One true object of the world.
+
+    Parameters
+    ----------
+    id : int
+        Identifier, unique in its world (the loaders number objects 1..N; 0 means "none" in
+        ``parent``).
+    cls : str
+        Class name; the ProcTHOR object type names ("Television", "Toilet", "Sofa", ...).
+    xy : (2,) array_like
+        Centre [m], world frame.
+    size : (2,) array_like
+        Footprint extent along the object's own x and y axes [m], >= 0 (default 0.3 x 0.3
+        when unknown).
+    yaw : float
+        Heading of the object's own x axis [rad], counter-clockwise from world +x; stored
+        wrapped to (-pi, pi].
+    room_id : int
+        Label of the room it stands in (0 if none), >= 0.
+    height : float
+        Height of its underside above the floor [m], >= 0: 0 for floor furniture, > 0 for
+        objects on others or on walls. Informative.
+    obstacle : bool
+        Whether its footprint is occupied in the world's occupancy (floor furniture).
+    parent : int
+        Id of the floor object it stands on, directly or through others (0 if none).
+
+    Examples
+    --------
+    >>> o = WorldObject(id=1, cls="Sofa", xy=(1.0, 2.0), size=(2.0, 0.9), yaw=4.0, room_id=1)
+    >>> o.xy.tolist(), round(o.yaw, 4), o.obstacle
+    ([1.0, 2.0], -2.2832, False)
+    """
+
+    id: int
+    cls: str
+    xy: NDArray[np.float64]
+    size: NDArray[np.float64] = field(default_factory=lambda: np.array(DEFAULT_OBJECT_SIZE))
+    yaw: float = 0.0
+    room_id: int = 0
+    height: float = 0.0
+    obstacle: bool = False
+    parent: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "id", _check_int("id", self.id))
+        object.__setattr__(self, "cls", _check_name("cls", self.cls))
+        xy = as_float_array("xy", self.xy, (2,)).copy()
+        object.__setattr__(self, "xy", readonly(xy))
+        size = as_float_array("size", self.size, (2,)).copy()
+        if np.any(size < 0.0):
+            raise ValueError(f"size must be >= 0 [m], got {size.tolist()}")
+        object.__setattr__(self, "size", readonly(size))
+        object.__setattr__(self, "yaw", _wrap(check_finite_scalar("yaw", self.yaw)))
+        object.__setattr__(self, "room_id", _check_int("room_id", self.room_id, 0))
+        height = check_finite_scalar("height", self.height)
+        if height < 0.0:
+            raise ValueError(f"height must be >= 0 [m], got {height!r}")
+        object.__setattr__(self, "height", height)
+        if not isinstance(self.obstacle, (bool, np.bool_)):
+            raise TypeError(f"obstacle must be a bool, got {_short(self.obstacle)}")
+        object.__setattr__(self, "obstacle", bool(self.obstacle))
+        object.__setattr__(self, "parent", _check_int("parent", self.parent, 0))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python fields (JSON-serialisable)."""
+        return {
+            "id": self.id,
+            "class": self.cls,
+            "x": float(self.xy[0]),
+            "y": float(self.xy[1]),
+            "size": [float(self.size[0]), float(self.size[1])],
+            "yaw": self.yaw,
+            "room": self.room_id,
+            "height": self.height,
+            "obstacle": self.obstacle,
+            "parent": self.parent,
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> WorldObject:
+        """The inverse of :meth:`to_dict`."""
+        return cls(
+            id=d["id"],
+            cls=d["class"],
+            xy=(d["x"], d["y"]),
+            size=d.get("size", DEFAULT_OBJECT_SIZE),
+            yaw=d.get("yaw", 0.0),
+            room_id=d.get("room", 0),
+            height=d.get("height", 0.0),
+            obstacle=d.get("obstacle", False),
+            parent=d.get("parent", 0),
+        )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Episode:
+    """A search task in a world: where the robot starts and what it looks for.
+
+    Parameters
+    ----------
+    start : (3,) array_like
+        Start pose ``(x, y, yaw)`` [m, m, rad].
+    target : str
+        Target class name.
+
+    Examples
+    --------
+    >>> Episode(start=(1.0, 2.0, 0.5), target="Television").start.tolist()
+    [1.0, 2.0, 0.5]
+    """
+
+    start: NDArray[np.float64]
+    target: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", readonly(as_float_array("start", self.start, (3,)).copy()))
+        object.__setattr__(self, "target", _check_name("target", self.target))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python fields (JSON-serialisable)."""
+        return {"start": [float(v) for v in self.start], "target": self.target}
+
+
+def footprint_corners(obj: WorldObject) -> NDArray[np.float64]:
+    """The four corners ``(4, 2)`` [m] of an object's footprint rectangle, counter-clockwise.
+
+    Examples
+    --------
+    >>> o = WorldObject(id=1, cls="Bed", xy=(0.0, 0.0), size=(2.0, 1.0), yaw=math.pi / 2)
+    >>> np.round(footprint_corners(o), 6).tolist()
+    [[0.5, -1.0], [0.5, 1.0], [-0.5, 1.0], [-0.5, -1.0]]
+    """
+    hx, hy = 0.5 * obj.size
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    c, s = math.cos(obj.yaw), math.sin(obj.yaw)
+    rot = np.array([[c, -s], [s, c]])
+    return local @ rot.T + obj.xy
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class World:
+    """The true world of a simulation.
+
+    Parameters
+    ----------
+    occupancy : OccupancyGrid
+        The true map: 0 free, 1 occupied (walls, obstacle furniture, the outside of the
+        building); -1 unknown only from scenario maps that have it (never traversable).
+    rooms : (H, W) ndarray of int
+        Room labels on the same grid, 0 = none; stored as a read-only int32 array.
+    room_types : dict int -> str
+        Type of every room label that occurs in ``rooms`` ("Kitchen", "LivingRoom",
+        "Bedroom", "Bathroom", "Hallway", ...: ProcTHOR's names).
+    objects : sequence of WorldObject
+        The objects, ids unique; stored as a tuple.
+    doors : (N, 2, 2) array_like
+        Door opening segments ``[[x0, y0], [x1, y1]]`` [m] (interior doors).
+    name : str
+        Name of the world (house file stem, floor-plan id, ...).
+    episodes : sequence of Episode
+        Search tasks that come with the world (scenario files); may be empty.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On malformed fields; the message names the field and the value.
+    """
+
+    occupancy: OccupancyGrid
+    rooms: NDArray[np.int32]
+    room_types: dict[int, str]
+    objects: tuple[WorldObject, ...]
+    doors: NDArray[np.float64]
+    name: str
+    episodes: tuple[Episode, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.occupancy, OccupancyGrid):
+            raise TypeError(f"occupancy must be an OccupancyGrid, got {type(self.occupancy).__name__}")
+        rooms = self.rooms
+        if not isinstance(rooms, np.ndarray) or rooms.dtype == np.bool_ or not np.issubdtype(
+            rooms.dtype, np.integer
+        ):
+            raise TypeError(f"rooms must be an integer numpy array, got {_short(rooms)}")
+        if rooms.shape != self.occupancy.shape:
+            raise ValueError(
+                f"rooms must have the occupancy's shape {self.occupancy.shape}, got {rooms.shape}"
+            )
+        if rooms.size and rooms.min() < 0:
+            raise ValueError(f"rooms labels must be >= 0, got minimum {int(rooms.min())}")
+        object.__setattr__(self, "rooms", readonly(rooms.astype(np.int32, copy=True)))
+        if not isinstance(self.room_types, Mapping):
+            raise TypeError(f"room_types must be a dict int -> str, got {_short(self.room_types)}")
+        types: dict[int, str] = {}
+        for k, v in self.room_types.items():
+            types[_check_int("room_types key", k, 1)] = _check_name(f"room_types[{k!r}]", v)
+        present = np.unique(self.rooms)
+        missing = [int(r) for r in present if r > 0 and int(r) not in types]
+        if missing:
+            raise ValueError(f"room_types lacks a type for room label(s) {missing[:10]}")
+        object.__setattr__(self, "room_types", dict(sorted(types.items())))
+        objs = tuple(self.objects)
+        for i, o in enumerate(objs):
+            if not isinstance(o, WorldObject):
+                raise TypeError(f"objects[{i}] must be a WorldObject, got {type(o).__name__}")
+        ids = [o.id for o in objs]
+        if len(set(ids)) != len(ids):
+            dup = sorted({i for i in ids if ids.count(i) > 1})
+            raise ValueError(f"objects must have unique ids, got duplicates {dup[:10]}")
+        object.__setattr__(self, "objects", objs)
+        doors = as_float_array("doors", np.zeros((0, 2, 2)) if len(self.doors) == 0 else self.doors)
+        if doors.ndim != 3 or doors.shape[1:] != (2, 2):
+            raise ValueError(f"doors must have shape (N, 2, 2) [m], got shape {doors.shape}")
+        object.__setattr__(self, "doors", readonly(doors.copy()))
+        object.__setattr__(self, "name", _check_name("name", self.name))
+        eps = tuple(self.episodes)
+        for i, e in enumerate(eps):
+            if not isinstance(e, Episode):
+                raise TypeError(f"episodes[{i}] must be an Episode, got {type(e).__name__}")
+        object.__setattr__(self, "episodes", eps)
+
+    # -- loaders -------------------------------------------------------------------------
+    @classmethod
+    def from_procthor(cls, source: Any, resolution: float = 0.05, **kwargs: Any) -> World:
+        """A ProcTHOR house; see :func:`semsearch.sim.procthor.load_procthor`."""
+        from semsearch.sim.procthor import load_procthor
+
+        return load_procthor(source, resolution, **kwargs)
+
+    @classmethod
+    def from_scenario(cls, path: str | os.PathLike[str]) -> World:
+        """A scenario file; see :func:`semsearch.sim.scenario.load_scenario`."""
+        from semsearch.sim.scenario import load_scenario
+
+        return load_scenario(path)
+
+    @classmethod
+    def from_r2v(cls, record: Any, resolution: float = 0.05, **kwargs: Any) -> World:
+        """An R2V floor plan; see :func:`semsearch.sim.r2v.load_r2v`."""
+        from semsearch.sim.r2v import load_r2v
+
+        return load_r2v(record, resolution, **kwargs)
+
+    # -- queries -------------------------------------------------------------------------
+    def objects_of_class(self, cls: str) -> tuple[WorldObject, ...]:
+        """The objects of class ``cls`` (exact name), in id order of ``objects``."""
+        return tuple(o for o in self.objects if o.cls == cls)
+
+    def object_by_id(self, object_id: int) -> WorldObject:
+        """The object with id ``object_id``; ``ValueError`` if there is none."""
+        for o in self.objects:
+            if o.id == object_id:
+                return o
+        raise ValueError(f"object_id {object_id!r} is not an object of world {self.name!r}")
+
+    def free_mask(self) -> NDArray[np.bool_]:
+        """(H, W) bool: traversable free space (cells that are 0)."""
+        return self.occupancy.data == FREE
+
+    def navigable_mask(self, robot_radius: float = 0.18) -> NDArray[np.bool_]:
+        """(H, W) bool: where a disc robot of ``robot_radius`` [m] can stand and go.
+
+        The free cells farther than ``robot_radius`` from every cell that is not free
+        (centre to centre, the obstacles dilated by a disc of that radius), restricted to
+        the largest 8-connected component of them (ties: the one with the lowest flat
+        index). All False if no cell qualifies.
+        """
+        r = check_positive("robot_radius", robot_radius, "m")
+        ok = _clear_of_obstacles(self.free_mask(), r / self.occupancy.resolution)
+        lab, n = ndi.label(ok, structure=_CONN8)
+        if n == 0:
+            return ok
+        area = np.bincount(lab.ravel(), minlength=n + 1)
+        area[0] = 0
+        return lab == int(np.argmax(area))
+
+    def sample_start(self, rng: Any, robot_radius: float = 0.18) -> NDArray[np.float64]:
+        """A random start pose ``(x, y, yaw)`` [m, m, rad] in navigable free space.
+
+        The position is the centre of a cell drawn uniformly from
+        :meth:`navigable_mask` (at least ``robot_radius`` from obstacles, in the main
+        connected component), the yaw uniform in [-pi, pi).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int or None
+            Source of randomness.
+        robot_radius : float
+            [m], > 0.
+
+        Raises
+        ------
+        ValueError
+            If no cell is navigable for that radius.
+        """
+        gen = check_rng(rng)
+        mask = self.navigable_mask(robot_radius)
+        cells = np.flatnonzero(mask)
+        if cells.size == 0:
+            raise ValueError(
+                f"world {self.name!r} has no free cell at least robot_radius={robot_radius!r} m "
+                "from obstacles"
+            )
+        k = int(cells[gen.integers(cells.size)])
+        rc = np.array(np.unravel_index(k, mask.shape), dtype=np.intp)[None, :]
+        xy = self.occupancy.cell_to_world(rc)[0]
+        yaw = float(gen.uniform(-math.pi, math.pi))
+        return np.array([xy[0], xy[1], yaw])
+
+    def footprint_labels(self) -> NDArray[np.int32]:
+        """(H, W) int32: the id of the obstacle object whose footprint covers each cell, else 0.
+
+        Where footprints overlap, the later object in ``objects`` wins. The cells are those
+        the loaders marked occupied for the object (every cell whose centre lies in the
+        rotated rectangle, at least the centre cell).
+        """
+        out = np.zeros(self.occupancy.shape, dtype=np.int32)
+        for o in self.objects:
+            if o.obstacle:
+                rr, cc = footprint_cells(self.occupancy, o)
+                out[rr, cc] = o.id
+        return out
+
+    # -- files ---------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the world to ``path``, one ``.npz`` archive, atomically (no pickle).
+
+        Arrays ``occupancy`` (int8), ``rooms`` (int32), ``doors`` (float64) and ``meta``
+        (UTF-8 JSON bytes: format, version, name, resolution, origin, room types, objects,
+        episodes).
+        """
+        meta = {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "name": self.name,
+            "resolution": self.occupancy.resolution,
+            "origin": list(self.occupancy.origin),
+            "room_types": {str(k): v for k, v in self.room_types.items()},
+            "objects": [o.to_dict() for o in self.objects],
+            "episodes": [e.to_dict() for e in self.episodes],
+        }
+        blob = np.frombuffer(json.dumps(meta, allow_nan=False).encode("utf-8"), dtype=np.uint8)
+        buf = io.BytesIO()
+        np.savez_compressed(
+            buf,
+            occupancy=np.asarray(self.occupancy.data),
+            rooms=np.asarray(self.rooms),
+            doors=np.asarray(self.doors),
+            meta=blob,
+        )
+        with atomic_write(path, "wb") as fh:
+            fh.write(buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> World:
+        """Read a world written by :meth:`save`.
+
+        Raises
+        ------
+        ValueError
+            If the file is missing, not such an archive, or of another format or version.
+
+        Examples
+        --------
+        >>> import tempfile, os
+        >>> from semsearch.sim import generate_house
+        >>> w = generate_house(3, n_rooms=2)
+        >>> p = os.path.join(tempfile.mkdtemp(), "w.npz")
+        >>> w.save(p)
+        >>> v = World.load(p)
+        >>> bool((v.occupancy.data == w.occupancy.data).all()), v.objects == w.objects
+        (True, False)
+        >>> [a.to_dict() for a in v.objects] == [a.to_dict() for a in w.objects]
+        True
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise ValueError(f"path not found: {str(p)!r}")
+        try:
+            with np.load(p, allow_pickle=False) as archive:
+                keys = set(archive.files)
+                missing = sorted({"occupancy", "rooms", "doors", "meta"} - keys)
+                if missing:
+                    raise ValueError(f"{str(p)!r} lacks the array(s) {missing}")
+                occ = archive["occupancy"]
+                rooms = archive["rooms"]
+                doors = archive["doors"]
+                meta = json.loads(archive["meta"].tobytes().decode("utf-8"))
+        except (OSError, EOFError, KeyError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{str(p)!r} is not a readable .npz World file: {exc}") from exc
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+            got = meta.get("format") if isinstance(meta, dict) else meta
+            raise ValueError(f"{str(p)!r} is not a {FORMAT_NAME} file (format {got!r})")
+        if meta.get("version") != FORMAT_VERSION:
+            raise ValueError(
+                f"{str(p)!r} has World format version {meta.get('version')!r}; "
+                f"this semsearch reads version {FORMAT_VERSION}"
+            )
+        o = meta["origin"]
+        grid = OccupancyGrid(data=occ, resolution=meta["resolution"], origin=(o[0], o[1], o[2]))
+        return cls(
+            occupancy=grid,
+            rooms=rooms,
+            room_types={int(k): v for k, v in meta["room_types"].items()},
+            objects=tuple(WorldObject.from_dict(d) for d in meta["objects"]),
+            doors=doors,
+            name=meta["name"],
+            episodes=tuple(Episode(start=e["start"], target=e["target"]) for e in meta["episodes"]),
+        )
+
+
+# -- rasterisation (shared by the loaders and the generator) -------------------------------
+
+
+def _clear_of_obstacles(free: NDArray[np.bool_], radius_cells: float) -> NDArray[np.bool_]:
+    """Free cells whose centre is farther than ``radius_cells`` from every non-free centre."""
+    if not free.any():
+        return free.copy()
+    if free.all():
+        return free.copy()
+    dist = ndi.distance_transform_edt(free)
+    return np.asarray(dist > radius_cells)
+
+
+def _window(
+    grid_shape: tuple[int, int], res: float, origin: tuple[float, float], lo: NDArray[Any], hi: NDArray[Any]
+) -> tuple[slice, slice, NDArray[np.float64], NDArray[np.float64]] | None:
+    """Row/col slices covering the world box [lo, hi] and the centres (x row, y col) there."""
+    ox, oy = origin
+    c0 = max(int(math.floor((lo[0] - ox) / res)) - 1, 0)
+    c1 = min(int(math.floor((hi[0] - ox) / res)) + 2, grid_shape[1])
+    r0 = max(int(math.floor((lo[1] - oy) / res)) - 1, 0)
+    r1 = min(int(math.floor((hi[1] - oy) / res)) + 2, grid_shape[0])
+    if c0 >= c1 or r0 >= r1:
+        return None
+    xs = ox + (np.arange(c0, c1) + 0.5) * res
+    ys = oy + (np.arange(r0, r1) + 0.5) * res
+    return slice(r0, r1), slice(c0, c1), xs, ys
+
+
+def _band_mask(
+    shape: tuple[int, int], res: float, origin: tuple[float, float], segments: NDArray[Any], half: float
+) -> NDArray[np.bool_]:
+    """Cells whose centre lies within ``half`` [m] of any segment of ``segments`` (M, 2, 2)."""
+    out = np.zeros(shape, dtype=bool)
+    for seg in np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2):
+        p, q = seg[0], seg[1]
+        win = _window(shape, res, origin, np.minimum(p, q) - half, np.maximum(p, q) + half)
+        if win is None:
+            continue
+        rs, cs, xs, ys = win
+        X, Y = np.meshgrid(xs, ys)
+        d = q - p
+        L2 = float(d @ d)
+        if L2 == 0.0:
+            t = np.zeros_like(X)
+        else:
+            t = np.clip(((X - p[0]) * d[0] + (Y - p[1]) * d[1]) / L2, 0.0, 1.0)
+        dist2 = (X - p[0] - t * d[0]) ** 2 + (Y - p[1] - t * d[1]) ** 2
+        out[rs, cs] |= dist2 <= half * half
+    return out
+
+
+def _rect_mask_into(
+    out: NDArray[np.bool_],
+    res: float,
+    origin: tuple[float, float],
+    centre: NDArray[Any],
+    axis: NDArray[Any],
+    half_u: float,
+    half_v: float,
+) -> None:
+    """Set the cells whose centre lies in the rectangle (centre, unit ``axis``, half extents)."""
+    c = np.asarray(centre, dtype=np.float64)
+    a = np.asarray(axis, dtype=np.float64)
+    n = np.array([-a[1], a[0]])
+    ext = abs(a) * half_u + abs(n) * half_v
+    win = _window(out.shape, res, origin, c - ext, c + ext)  # type: ignore[arg-type]
+    if win is None:
+        return
+    rs, cs, xs, ys = win
+    X, Y = np.meshgrid(xs, ys)
+    u = (X - c[0]) * a[0] + (Y - c[1]) * a[1]
+    v = (X - c[0]) * n[0] + (Y - c[1]) * n[1]
+    eps = 1e-9
+    out[rs, cs] |= (np.abs(u) <= half_u + eps) & (np.abs(v) <= half_v + eps)
+
+
+def footprint_cells(grid: OccupancyGrid, obj: WorldObject) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """``rr, cc`` of the cells of ``obj``'s footprint on ``grid`` (yaw-0 grids): every cell
+    whose centre lies in the rotated ``size`` rectangle, and at least the centre's cell."""
+    ox, oy, _ = grid.origin
+    mask = np.zeros(grid.shape, dtype=bool)
+    axis = np.array([math.cos(obj.yaw), math.sin(obj.yaw)])
+    _rect_mask_into(mask, grid.resolution, (ox, oy), obj.xy, axis, 0.5 * obj.size[0], 0.5 * obj.size[1])
+    rc = grid.world_to_cell(obj.xy)[0]
+    if grid.cell_inside(rc[None, :])[0]:
+        mask[rc[0], rc[1]] = True
+    rr, cc = np.nonzero(mask)
+    return rr.astype(np.intp), cc.astype(np.intp)
+
+
+def _polygon_mask(
+    shape: tuple[int, int], res: float, origin: tuple[float, float], polygon: NDArray[Any]
+) -> NDArray[np.bool_]:
+    """Cells whose centre lies inside ``polygon`` (K, 2) [m] (skimage.draw.polygon)."""
+    from skimage.draw import polygon as draw_polygon
+
+    poly = np.asarray(polygon, dtype=np.float64)
+    rows = (poly[:, 1] - origin[1]) / res - 0.5
+    cols = (poly[:, 0] - origin[0]) / res - 0.5
+    rr, cc = draw_polygon(rows, cols, shape=shape)
+    out = np.zeros(shape, dtype=bool)
+    out[rr, cc] = True
+    return out
+
+
+@dataclass(slots=True, kw_only=True)
+class _RawObject:
+    """An object before assembly: what a loader read."""
+
+    cls: str
+    xy: tuple[float, float]
+    size: tuple[float, float] = DEFAULT_OBJECT_SIZE
+    yaw: float = 0.0
+    height: float = 0.0
+    obstacle: bool = False
+    parent: int = -1  # index into the raw list, -1 = none
+    room: int = -1  # room label if the loader knows it, -1 = from the raster
+
+
+def _wall_half(wall_thickness: float, res: float) -> float:
+    t = check_positive("wall_thickness", wall_thickness, "m")
+    return max(0.5 * t, 0.75 * res)
+
+
+def assemble_world(
+    *,
+    name: str,
+    resolution: float,
+    origin: tuple[float, float],
+    shape: tuple[int, int],
+    room_polygons: Sequence[NDArray[Any]] | None = None,
+    room_labels: NDArray[Any] | None = None,
+    room_types: Mapping[int, str],
+    inside: NDArray[np.bool_] | None = None,
+    walls: NDArray[Any],
+    wall_thickness: float = 0.1,
+    doors: NDArray[Any],
+    objects: Iterable[_RawObject] = (),
+    episodes: Sequence[Episode] = (),
+) -> World:
+    """Build a :class:`World` from geometry in metres (the module docstring's rules).
+
+    ``room_polygons[k]`` is room ``k + 1`` (or ``room_labels`` gives the raster directly);
+    ``inside`` is the building's floor (default: the union of the rooms); ``walls`` (M, 2, 2)
+    and ``doors`` (N, 2, 2) are segments [m]. Doors are cut and listed as given (the loader
+    drops exterior doors). Objects are assigned ids 1..N in order.
+    """
+    res = float(resolution)
+    org = (float(origin[0]), float(origin[1]))
+    if room_labels is None:
+        labels = np.zeros(shape, dtype=np.int32)
+        for k, poly in enumerate(room_polygons or ()):
+            labels[_polygon_mask(shape, res, org, poly)] = k + 1
+    else:
+        labels = np.asarray(room_labels, dtype=np.int32).copy()
+    floor = labels > 0 if inside is None else inside.copy()
+    half = _wall_half(wall_thickness, res)
+    wall = _band_mask(shape, res, org, np.asarray(walls).reshape(-1, 2, 2), half)
+    cut = np.zeros(shape, dtype=bool)
+    door_arr = np.asarray(doors, dtype=np.float64).reshape(-1, 2, 2)
+    for seg in door_arr:
+        d = seg[1] - seg[0]
+        length = float(np.hypot(*d))
+        if length == 0.0:
+            continue
+        _rect_mask_into(cut, res, org, 0.5 * (seg[0] + seg[1]), d / length, 0.5 * length, half + res)
+    wall &= ~cut
+    occ = np.where(floor | cut, FREE, OCCUPIED).astype(np.int8)
+    occ[wall] = OCCUPIED
+    labels[wall | ~(floor | cut)] = 0
+    grid = OccupancyGrid(data=occ, resolution=res, origin=(org[0], org[1], 0.0))
+
+    raw = list(objects)
+    # Roots: an object's parent is the floor object it stands on, through any chain.
+    root = list(range(len(raw)))
+    for i in range(len(raw)):
+        j = i
+        seen = 0
+        while raw[j].parent >= 0 and seen <= len(raw):
+            j = raw[j].parent
+            seen += 1
+        root[i] = j
+    prelim = [
+        WorldObject(
+            id=i + 1,
+            cls=r.cls,
+            xy=r.xy,
+            size=r.size,
+            yaw=r.yaw,
+            room_id=0,
+            height=max(0.0, r.height),
+            obstacle=r.obstacle and r.parent < 0,
+            parent=root[i] + 1 if root[i] != i else 0,
+        )
+        for i, r in enumerate(raw)
+    ]
+    data = occ
+    for o in prelim:
+        if o.obstacle:
+            rr, cc = footprint_cells(grid, o)
+            data[rr, cc] = OCCUPIED
+    grid = OccupancyGrid(data=data, resolution=res, origin=(org[0], org[1], 0.0))
+
+    # Rooms of the objects: the loader's room, else the label under it, else the nearest.
+    rc_all = grid.world_to_cell(np.array([o.xy for o in prelim]).reshape(-1, 2))
+    inside_grid = grid.cell_inside(rc_all)
+    if not np.all(inside_grid):
+        bad = [prelim[i].cls for i in np.flatnonzero(~inside_grid)[:5]]
+        raise ValueError(f"objects {bad} of world {name!r} lie off the grid")
+    room_of = np.zeros(len(prelim), dtype=np.int64)
+    if len(prelim) and labels.any():
+        from semsearch.mapping.rooms import room_at
+
+        room_of[:] = room_at(labels, rc_all)
+    for i, r in enumerate(raw):
+        if r.room >= 0:
+            room_of[i] = r.room
+    # Children take their root's room.
+    for i, o in enumerate(prelim):
+        if o.parent:
+            room_of[i] = room_of[o.parent - 1]
+
+    free = data == FREE
+    per_room_index: dict[int, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
+    final: list[WorldObject] = []
+    for i, o in enumerate(prelim):
+        r, c = int(rc_all[i, 0]), int(rc_all[i, 1])
+        xy = o.xy
+        if not free[r, c] and not _on_footprint(o, prelim, grid, xy):
+            target = int(room_of[i])
+            if target not in per_room_index:
+                allowed = free & (labels == target) if target > 0 and (free & (labels == target)).any() else free
+                _, idx = ndi.distance_transform_edt(~allowed, return_indices=True)
+                per_room_index[target] = (idx[0], idx[1])
+            ir, ic = per_room_index[target]
+            new_rc = np.array([[ir[r, c], ic[r, c]]], dtype=np.intp)
+            xy = grid.cell_to_world(new_rc)[0]
+        final.append(replace(o, xy=xy, room_id=int(room_of[i])))
+    types = {int(k): v for k, v in room_types.items() if (labels == int(k)).any()}
+    present = set(np.unique(labels).tolist()) - {0}
+    for k in present:
+        if k not in types:
+            types[k] = room_types[k]
+    return World(
+        occupancy=grid,
+        rooms=labels,
+        room_types=types,
+        objects=tuple(final),
+        doors=door_arr,
+        name=name,
+        episodes=tuple(episodes),
+    )
+
+
+def _in_rect(obj: WorldObject, xy: ArrayLike, pad: float) -> bool:
+    d = np.asarray(xy, dtype=np.float64) - obj.xy
+    c, s = math.cos(obj.yaw), math.sin(obj.yaw)
+    u = c * d[0] + s * d[1]
+    v = -s * d[0] + c * d[1]
+    return abs(u) <= 0.5 * obj.size[0] + pad and abs(v) <= 0.5 * obj.size[1] + pad
+
+
+def _on_footprint(o: WorldObject, objs: Sequence[WorldObject], grid: OccupancyGrid, xy: ArrayLike) -> bool:
+    """Whether ``xy``'s cell is covered by ``o``'s own footprint or its parent's."""
+    pad = grid.resolution
+    if o.obstacle and _in_rect(o, xy, pad):
+        return True
+    if o.parent:
+        p = objs[o.parent - 1]
+        if p.obstacle and _in_rect(p, xy, pad):
+            return True
+    return False
+
+
+def grid_geometry(
+    lo: ArrayLike, hi: ArrayLike, resolution: float, margin: float = 0.25
+) -> tuple[tuple[float, float], tuple[int, int]]:
+    """Origin (x, y) [m] and shape (H, W) of a grid covering the box [lo, hi] with a margin.
+
+    The origin is snapped to a multiple of the resolution, so that round coordinates
+    fall on cell boundaries.
+    """
+    res = check_positive("resolution", resolution, "m")
+    lo_a = np.asarray(lo, dtype=np.float64) - margin
+    hi_a = np.asarray(hi, dtype=np.float64) + margin
+    ox = math.floor(lo_a[0] / res) * res
+    oy = math.floor(lo_a[1] / res) * res
+    w = int(math.ceil((hi_a[0] - ox) / res))
+    h = int(math.ceil((hi_a[1] - oy) / res))
+    if h * w > 40_000_000:
+        raise ValueError(
+            f"resolution={resolution!r} m gives a grid of {h}x{w} cells for a "
+            f"{hi_a[0] - lo_a[0]:.1f} x {hi_a[1] - lo_a[1]:.1f} m world; expected at most 4e7 cells"
+        )
+    return (ox, oy), (h, w)

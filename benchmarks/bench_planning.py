@@ -55,6 +55,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -385,8 +386,8 @@ def bench_problems(problems: list[dict[str, Any]], tol: float, timeout: float,
     names = ["lrtdp", "rtdp", "vi", "auto", "numpy-vi", "mdptb-vi", "qe-vi", "qe-pi",
              "py-rtdp"] + (["msdm-lrtdp"] if have_msdm else [])
     header = f"{'problem':22s} {'S':>7s} {'steps':>5s} " + " ".join(f"{n:>10s}" for n in names)
-    print("\nWall time to relative accuracy %.0e at the start [ms] ('!': missed it or capped)"
-          % tol)
+    print(f"\nWall time to relative accuracy {tol:.0e} at the start [ms] "
+          "('!': missed it or capped)")
     print(header)
     rows = []
     for p in problems:
@@ -395,18 +396,18 @@ def bench_problems(problems: list[dict[str, Any]], tol: float, timeout: float,
         v_ref = float(ref.values[s0])
         eps_abs = tol * v_ref
         runs: dict[str, Callable[[], dict[str, Any]]] = {
-            "lrtdp": lambda: semsearch_run(mdp, s0, tol, "lrtdp", timeout),
-            "rtdp": lambda: semsearch_run(mdp, s0, tol, "rtdp", min(timeout, py_budget)),
-            "vi": lambda: semsearch_run(mdp, s0, tol, "vi", timeout),
-            "auto": lambda: semsearch_run(mdp, s0, tol, "auto", timeout),
-            "numpy-vi": lambda: numpy_vi(mdp, s0, tol),
-            "mdptb-vi": lambda: pymdptoolbox_vi(mdp, s0, eps_abs),
-            "qe-vi": lambda: quantecon_solve(mdp, s0, eps_abs, "value_iteration"),
-            "qe-pi": lambda: quantecon_solve(mdp, s0, eps_abs, "policy_iteration"),
-            "py-rtdp": lambda: python_rtdp(mdp, s0, tol, py_budget, 0),
+            "lrtdp": partial(semsearch_run, mdp, s0, tol, "lrtdp", timeout),
+            "rtdp": partial(semsearch_run, mdp, s0, tol, "rtdp", min(timeout, py_budget)),
+            "vi": partial(semsearch_run, mdp, s0, tol, "vi", timeout),
+            "auto": partial(semsearch_run, mdp, s0, tol, "auto", timeout),
+            "numpy-vi": partial(numpy_vi, mdp, s0, tol),
+            "mdptb-vi": partial(pymdptoolbox_vi, mdp, s0, eps_abs),
+            "qe-vi": partial(quantecon_solve, mdp, s0, eps_abs, "value_iteration"),
+            "qe-pi": partial(quantecon_solve, mdp, s0, eps_abs, "policy_iteration"),
+            "py-rtdp": partial(python_rtdp, mdp, s0, tol, py_budget, 0),
         }
         if have_msdm:
-            runs["msdm-lrtdp"] = lambda: msdm_lrtdp(mdp, s0, tol)
+            runs["msdm-lrtdp"] = partial(msdm_lrtdp, mdp, s0, tol)
         res = {}
         for n in names:
             if n == "qe-pi" and mdp.n_states > 50_000:
@@ -463,35 +464,35 @@ def bench_problems(problems: list[dict[str, Any]], tol: float, timeout: float,
 
 
 def bench_reuse(problems: list[dict[str, Any]], tol: float) -> None:
-    """What warm starts buy: the robot moves, and the map (rewards) changes."""
-    print("\nReuse across replans (LRTDP; backups and time, cold -> warm)")
+    """What warm starts buy (method="auto"): the robot moves; the frontier grows; the
+    frontier's predicted value drops."""
+    print("\nReuse across replans (method='auto'; Bellman backups and wall time, cold -> warm)")
     for p in problems:
         mdp, s0 = p["mdp"], p["start"]
-        first = solve(mdp, s0, GAMMA, tol=tol, rng=0)
+        first = solve(mdp, s0, GAMMA, method="auto", tol=tol, rng=0)
         path = first.path(mdp.cells[s0], 10)
         s1 = mdp.state_of(path[min(3, len(path) - 1)])
-        cold = solve(mdp, s1, GAMMA, tol=tol, rng=1)
-        warm = solve(mdp, s1, GAMMA, tol=tol, rng=1, value_init=first)
-        print(f"  {p['name']:22s} robot moved 3 cells: {cold.n_backups:9d} -> "
-              f"{warm.n_backups:9d} backups, {cold.elapsed * 1e3:7.1f} -> "
-              f"{warm.elapsed * 1e3:7.1f} ms")
-        # the map changes: one extra target appears next to the old one (frontier grows)
+        cases = [("robot moved 3 cells", mdp)]
         reward = np.zeros(mdp.shape)
         reward[mdp.cells[:, 0], mdp.cells[:, 1]] = mdp.reward
-        tcells = mdp.cells[np.asarray(mdp.terminal)]
         free = mdp.index >= 0
-        extra = tcells[0] + np.array([0, 1])
-        if free[extra[0], extra[1]]:
-            reward[extra[0], extra[1]] = 0.5
-        reward *= 0.9  # and the frontier's predicted value drops
-        new = GridMDP.from_grid(free, reward, reward > 0, SLIP, grid=mdp.grid)
-        cold = solve(new, s1, GAMMA, tol=tol, rng=1)
-        warm = solve(new, s1, GAMMA, tol=tol, rng=1, value_init=first)
-        ok = abs(warm.values[warm.start] - cold.values[cold.start]) <= 2 * tol * abs(
-            cold.values[cold.start])
-        print(f"  {'':22s} map changed:         {cold.n_backups:9d} -> {warm.n_backups:9d}"
-              f" backups, {cold.elapsed * 1e3:7.1f} -> {warm.elapsed * 1e3:7.1f} ms"
-              f"{'' if ok else '  (values disagree!)'}")
+        grown = reward.copy()
+        tcell = mdp.cells[np.asarray(mdp.terminal)][0]
+        for dc in range(1, 4):  # three more frontier cells next to the old ones
+            if tcell[1] + dc < free.shape[1] and free[tcell[0], tcell[1] + dc]:
+                grown[tcell[0], tcell[1] + dc] = 1.0
+        cases.append(("frontier grew", GridMDP.from_grid(free, grown, grown > 0, SLIP,
+                                                         grid=mdp.grid)))
+        cases.append(("frontier value x0.9", GridMDP.from_grid(free, 0.9 * reward, reward > 0,
+                                                               SLIP, grid=mdp.grid)))
+        for label, model in cases:
+            cold = solve(model, s1, GAMMA, method="auto", tol=tol, rng=1)
+            warm = solve(model, s1, GAMMA, method="auto", tol=tol, rng=1, value_init=first)
+            ok = abs(warm.values[warm.start] - cold.values[cold.start]) <= 2 * tol * abs(
+                cold.values[cold.start])
+            print(f"  {p['name']:22s} {label:20s} {cold.n_backups:9d} -> {warm.n_backups:9d}"
+                  f" backups, {cold.elapsed * 1e3:7.1f} -> {warm.elapsed * 1e3:7.1f} ms"
+                  f"{'' if ok else '  (values disagree!)'}")
 
 
 def bench_bandwidth() -> None:
@@ -582,7 +583,8 @@ def main(argv: list[str] | None = None) -> None:
     # warm the kernels once in the parent so that forked children measure steady state
     warm = make_problems(synthetic_world(40, np.random.default_rng(0)), "warm-up", None)
     for m in ("lrtdp", "rtdp", "vi"):
-        solve(warm[0]["mdp"], warm[0]["start"], GAMMA, method=m, max_trials=4)
+        sol = solve(warm[0]["mdp"], warm[0]["start"], GAMMA, method=m, max_trials=4)
+        solve(warm[1]["mdp"], warm[1]["start"], GAMMA, method=m, max_trials=4, value_init=sol)
     problems: list[dict[str, Any]] = []
     for n in args.sizes:
         problems += make_problems(synthetic_world(n, np.random.default_rng(n)), f"grid {n}")

@@ -18,7 +18,9 @@ What the file holds (everything the package needs at run time, nothing more):
   annotation per room type (0 not placed, 1 may be, 2 typically; ``inKitchens`` ... as
   ``Kitchen`` ...), ``onFloor``, ``onWall`` and ``multiplePerRoom``, and how many times the
   shared houses hold the type per room type (``observed``) and on which object types it
-  stands there (``on``). ``semsearch.sim.generate`` places objects by it.
+  stands there (``on``), and how many of the top-level ones hang more than 0.3 m above the
+  floor (``hung``: wall-mounted televisions, paintings). ``semsearch.sim.generate`` places
+  objects by it.
 - ``receptacles``: ``receptacle type -> {object type: p}``, ProcTHOR's frequencies of small
   objects standing on each receptacle type, rounded to 1e-4.
 """
@@ -29,7 +31,6 @@ import argparse
 import json
 import math
 import os
-import shutil
 import statistics
 import sys
 import tempfile
@@ -75,6 +76,7 @@ def build(data_dir: Path) -> dict:
             sizes.setdefault(t, []).append([bb["x"], bb["y"], bb["z"]])
     observed: dict[str, dict[str, int]] = {}
     on: dict[str, dict[str, int]] = {}
+    hung: dict[str, int] = {}
     for path in sorted((data_dir / "houses").glob("*.json")):
         house = json.loads(path.read_text(encoding="utf-8"))
         rooms = house.get("rooms") or []
@@ -88,14 +90,16 @@ def build(data_dir: Path) -> dict:
             stack: list[tuple[dict, str | None]] = [(obj, None)]
             while stack:
                 o, parent = stack.pop()
-                entry = assets.get(o.get("assetId", ""))
-                t = entry[0] if entry is not None else None
-                if t is not None:
+                found = assets.get(o.get("assetId", ""))
+                t = found[0] if found is not None else None
+                if found is not None and t is not None:
                     per = observed.setdefault(t, {})
                     per[room] = per.get(room, 0) + 1
                     if parent is not None:
                         below = on.setdefault(t, {})
                         below[parent] = below.get(parent, 0) + 1
+                    elif o["position"]["y"] - 0.5 * found[2] > 0.3:
+                        hung[t] = hung.get(t, 0) + 1
                 stack.extend((c, t) for c in o.get("children") or [])
     types: dict[str, dict] = {}
     for t in sorted(set(sizes) | set(ann["inKitchens"])):
@@ -103,15 +107,14 @@ def build(data_dir: Path) -> dict:
             continue
         s = sizes.get(t)
         size = [_r(statistics.median(v[i] for v in s)) for i in range(3)] if s else None
-        entry: dict = {"size": size}
-        entry["rooms"] = {
-            room: int(ann[key].get(t) or 0) for room, key in sorted(ROOM_KEYS.items())
-        }
+        row: dict = {"size": size}
+        row["rooms"] = {room: int(ann[key].get(t) or 0) for room, key in sorted(ROOM_KEYS.items())}
         for key in ("onFloor", "onWall", "multiplePerRoom"):
-            entry[key] = bool(ann.get(key, {}).get(t) or False)
-        entry["observed"] = dict(sorted(observed.get(t, {}).items()))
-        entry["on"] = dict(sorted(on.get(t, {}).items()))
-        types[t] = entry
+            row[key] = bool(ann.get(key, {}).get(t) or False)
+        row["observed"] = dict(sorted(observed.get(t, {}).items()))
+        row["on"] = dict(sorted(on.get(t, {}).items()))
+        row["hung"] = int(hung.get(t, 0))
+        types[t] = row
     receptacles = {
         r: {c: _r(v["p"], 1e-4) for c, v in sorted(children.items()) if math.isfinite(v["p"])}
         for r, children in sorted(rec.items())

@@ -7,6 +7,8 @@ from semsearch.mapping.fused import FusedMap
 from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from semsearch.mapping.io import load_image_map, load_map, save_map
 from semsearch.mapping.objects import (
+    DEFAULT_GATE_PROBABILITY,
+    DEFAULT_NEW_OBJECT_GATE_PROBABILITY,
     MIN_RANGE,
     MapObject,
     ObjectMap,
@@ -27,6 +29,8 @@ from semsearch.mapping.rooms import (
 
 __all__ = [
     "CONFIDENCE_FLOOR",
+    "DEFAULT_GATE_PROBABILITY",
+    "DEFAULT_NEW_OBJECT_GATE_PROBABILITY",
     "FREE",
     "MIN_RANGE",
     "OCCUPIED",

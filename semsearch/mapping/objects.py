@@ -132,14 +132,14 @@ def _fuse(mean_a: _F, cov_a: _F, mean_b: _F, cov_b: _F) -> tuple[_F, _F]:
     return mean, 0.5 * (cov + cov.T)
 
 
-def _fuse_class_probs(p_a: _F, p_b: _F) -> _F | None:
-    """Normalised p_a p_b / uniform (= normalised p_a p_b); None if the supports are disjoint."""
+def _fuse_class_probs(p_a: _F, p_b: _F) -> _F:
+    """Normalised p_a p_b / uniform (= normalised p_a p_b), in log space (no checks).
+
+    Needs overlapping supports, sum_c p_a(c) p_b(c) > 0 (the merge test requires it).
+    """
     with np.errstate(divide="ignore"):
         log_p = np.log(p_a) + np.log(p_b)
-    top = float(np.max(log_p))
-    if not math.isfinite(top):
-        return None
-    p = np.exp(log_p - top)
+    p = np.exp(log_p - np.max(log_p))
     out: _F = p / p.sum()
     return out
 
@@ -445,7 +445,8 @@ class ObjectMapUpdate:
         one entry per detection.
     discarded : tuple of int
         Indices (into the frame's detections, increasing) of the detections discarded as
-        ambiguous: inside the new-object gate of some object but assigned to none.
+        ambiguous: inside the new-object gate of some class-compatible object but
+        assigned to none.
     merged : tuple of (int, int)
         ``(kept, removed)`` per merge of two objects after the association, in the order
         they were done; ``removed`` is no longer in the map and its belief is fused into
@@ -653,7 +654,8 @@ def associate(
     Both gates reject some true detections: the spatial gate a fraction
     1 - ``gate_probability`` of them (discarded, or duplicates beyond the new-object gate;
     see below), the class gate those whose single-detection posterior gives the object's
-    (certain) class less than ``min_class_overlap`` (duplicates). The default 1e-3 is deliberately small: a hard class threshold
+    (certain) class less than ``min_class_overlap`` (duplicates, which :class:`ObjectMap`
+    may merge back later). The default 1e-3 is deliberately small: a hard class threshold
     is fragile once an object's class belief is nearly certain (for a detector with
     alphas = 1 + 4 I over 3 classes, overlap 0.05 would reject about 0.6 % of true
     detections, 1e-3 about 0.02 %).
@@ -1010,16 +1012,22 @@ class ObjectMap:
         independent under the model's own assumption (white per-frame measurement and
         pose noise). Hence the position is the product of the two Gaussians,
         Sigma = (Sigma_a^-1 + Sigma_b^-1)^-1, mu = Sigma (Sigma_a^-1 mu_a + Sigma_b^-1 mu_b)
-        (information-form fusion), and the class belief the product of the two divided by
-        the uniform prior counted twice, p(c) proportional to p_a(c) p_b(c).
+        (information-form fusion), and the class belief the product of the two divided
+        once by the uniform prior both contain, p(c) proportional to p_a(c) p_b(c) C,
+        i.e. to p_a(c) p_b(c).
         ``n_observations`` add up, ``last_seen`` is the later one, ``room_id`` is the
-        kept object's unless that is 0. Merging undoes the duplicates that still arise
-        (detections beyond the new-object gate, or rejected by the class gate, at first;
-        a duplicate that then takes some of its object's detections moves towards it
-        until the two are indistinguishable). It is irreversible, so it is as
-        conservative as the association gate itself: two distinct, unresolved objects of
-        compatible classes never co-observed can be merged, the same limit of resolution
-        association has.
+        kept object's unless that is 0.
+
+        Merging undoes the duplicates the two gates still let through, once they take
+        some of their object's detections: a duplicate from a detection beyond the
+        new-object gate then moves towards its object, one started by the class gate
+        (a confidently wrong detection) recovers a compatible class belief, and the pair
+        becomes indistinguishable. A duplicate that never takes another detection (say,
+        from an unmodelled pose jump) is never updated, so never merged: it stays a
+        one-observation object. Merging is irreversible, so it is as conservative as the
+        validation gate: only two distinct objects of compatible classes that were never
+        seen in one frame and are within its 3 standard deviations of each other can be
+        merged, and those association cannot tell apart either.
         """
         dets = _check_detections(detections, len(self._classes))
         pm, pc = _check_pose(pose_mean, pose_cov)
@@ -1128,7 +1136,6 @@ class ObjectMap:
         mean, cov = _fuse(np.asarray(kept.mean), np.asarray(kept.cov),
                           np.asarray(removed.mean), np.asarray(removed.cov))
         probs = _fuse_class_probs(np.asarray(kept.class_probs), np.asarray(removed.class_probs))
-        assert probs is not None  # the overlap test requires a common support
         return MapObject(
             id=kept.id, mean=mean, cov=cov, class_probs=probs,
             room_id=kept.room_id if kept.room_id else removed.room_id,

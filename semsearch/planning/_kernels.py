@@ -501,14 +501,17 @@ def greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward, ter
 
 @njit
 def error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal, gamma, values,
-                policy, closure, n_closure, rho, target, max_sweeps):
-    """Upper bound on ``values[start] - V^pi(start)`` for the greedy policy ``pi``.
+                policy, closure, n_closure, rho, tol_rel, floor, max_sweeps):
+    """Bound the greedy policy's loss on the closure of ``start``: ``(B[start], worst)``.
 
     ``B = (I - gamma P_pi)^-1 rho`` on the closure (``rho`` the residuals from
-    :func:`greedy_closure`; action 0 where ``policy`` is -1). Iterated Gauss-Seidel from
-    the constant ``max rho / (1 - gamma)``, a super-solution, so every iterate is an upper
-    bound and it only decreases; stops once ``B[start] <= target``, when it stalls, or after
-    ``max_sweeps``. When ``values >= V*`` this bounds ``values[start] - V*(start)`` too.
+    :func:`greedy_closure`; action 0 where ``policy`` is -1) bounds
+    ``values - V^pi`` there, hence ``values - V*`` when ``values >= V*``. It is iterated
+    Gauss-Seidel from the constant ``max rho / (1 - gamma)``, a super-solution, so every
+    iterate is an upper bound and only decreases. ``worst`` is the largest
+    ``B[s] / (tol_rel * max(|values[s]|, |values[start]|, floor))`` over the closure: at
+    most 1 means every state the policy reaches is within ``tol_rel`` of its own value (or
+    of the start's). Stops when ``worst <= 1``, when it stalls, or after ``max_sweeps``.
     """
     n_states = values.shape[0]
     big = 0.0
@@ -516,7 +519,10 @@ def error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal, gamm
         if rho[closure[i]] > big:
             big = rho[closure[i]]
     if big == 0.0:
-        return 0.0
+        return 0.0, 0.0
+    base = abs(values[start])
+    if base < floor:
+        base = floor
     bound = np.zeros(n_states)
     keys = np.empty(n_closure)
     for i in range(n_closure):
@@ -525,8 +531,10 @@ def error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal, gamm
     for i in range(n_closure):
         s = closure[i]
         bound[s] = 0.0 if terminal[s] else big / (1.0 - gamma)
+    worst = np.inf
     for _sweep in range(max_sweeps):
         change = 0.0
+        worst = 0.0
         for i in range(n_closure):
             s = closure[order[i]]
             if terminal[s]:
@@ -542,13 +550,18 @@ def error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal, gamm
                 for k in range(3):
                     acc += prob[s, a, k] * bound[next_state[s, a, k]]
             b = rho[s] + gamma * acc
-            if bound[s] - b > change:
-                change = bound[s] - b
             if b < bound[s]:
+                if bound[s] - b > change:
+                    change = bound[s] - b
                 bound[s] = b
-        if bound[start] <= target or change <= 1e-3 * bound[start]:
+        for i in range(n_closure):
+            s = closure[i]
+            ratio = bound[s] / (tol_rel * max(abs(values[s]), base))
+            if ratio > worst:
+                worst = ratio
+        if worst <= 1.0 or change <= 1e-6 * big:
             break
-    return bound[start]
+    return bound[start], worst
 
 
 @njit
@@ -558,7 +571,7 @@ def rtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gam
 
     Trials end at a terminal state or after ``max_depth`` steps. Every ``check_every``
     trials the greedy policy's error bound (:func:`error_bound`) is computed: converged
-    when it is at most ``tol_rel * max(|values[start]|, floor)``.
+    when it certifies every state of the closure (``worst <= 1``).
     ``stats``: ``[0]`` += backups, ``[1]`` += trials, ``[3]`` = last error bound.
     """
     n_states = values.shape[0]
@@ -577,14 +590,13 @@ def rtdp(start, next_state, prob, nbr, p0, p1, structured, reward, terminal, gam
             s = _sample(s, a, next_state, prob, nbr, p0, p1, structured, rng)
         stats[1] += 1
         if (t + 1) % check_every == 0 or t == max_trials - 1:
-            scale = abs(values[start])
-            if scale < floor:
-                scale = floor
             n = greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward,
                                terminal, gamma, values, policy, closure, rho)
-            stats[3] = error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal,
-                                   gamma, values, policy, closure, n, rho, tol_rel * scale, 1000)
-            if stats[3] <= tol_rel * scale:
+            b0, worst = error_bound(start, next_state, prob, nbr, p0, p1, structured, terminal,
+                                    gamma, values, policy, closure, n, rho, tol_rel, floor,
+                                    1000)
+            stats[3] = b0
+            if worst <= 1.0:
                 return 1
     return 0
 

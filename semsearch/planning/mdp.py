@@ -10,13 +10,15 @@ leaves the robot where it is. Rewards are paid on *arrival* in a state; terminal
 
 Memory
 ------
-The model costs, per state: ``next_state`` 96 B (int32), ``prob`` 192 B (float64),
-the successor table of the slip fast path 32 B, reward/terminal/cell 25 B, that is
-about 350 B, plus 4 B per grid cell for the cell -> state index. The solvers add about
-150 B per state of working memory (values, heuristic, labels, reverse graph). (The
-issue's "about 100 B per state" is the int32 index tensor alone.) :meth:`GridMDP.from_grid`
-refuses grids that would need more than half of the available memory with a
-``MemoryError`` rather than letting the machine swap.
+The model costs, per state: ``next_state`` 96 B (int32), ``prob`` 192 B (float64), the
+successor table of the slip fast path 32 B, reward/terminal/cell 25 B, that is about
+350 B, plus 4 B per grid cell for the cell -> state index. (The issue's "about 100 B per
+state" is the int32 index tensor alone.) Solving adds up to about 300 B per state at its
+peak, while the heuristic is built: the reverse graph (about 45 B, 96 B transiently), the
+Dijkstra heap (up to 160 B), values, heuristic and labels (about 20 B); measured peaks
+are about 300 B per state (``benchmarks/bench_planning.py``). :data:`BYTES_PER_STATE`
+(700 B) is the total; :meth:`GridMDP.from_grid` refuses a grid that would need more than
+half of the available memory with a ``MemoryError`` rather than letting the machine swap.
 
 Planning resolution
 -------------------
@@ -62,8 +64,8 @@ ACTIONS: NDArray[np.int64] = readonly(
 )
 ACTION_NAMES: tuple[str, ...] = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 
-#: Model plus solver working memory per state [bytes] (module docstring).
-BYTES_PER_STATE = 500
+#: Model plus peak solver working memory per state [bytes] (module docstring).
+BYTES_PER_STATE = 700
 
 
 def _available_memory() -> int | None:

@@ -20,10 +20,22 @@ again and again (``h_N = gamma ** (steps - 1) * max R_nonterminal / (1 - gamma)`
 The search stops once values fall below ``gamma ** margin_steps * h(start)``; every
 state not reached by then gets the last value, which still bounds it. It ignores slip.
 
-Convergence is always relative to the value scale at the start state: a solution is
-``converged`` when its error bound ``residual`` (an upper bound on
-``|V(start) - V*(start)|``) is at most ``tol * |V(start)|``, never an absolute residual
-that a tiny ``V(start)`` would pass at once.
+Convergence is always relative to the value scale, never an absolute residual that a
+tiny ``V(start)`` would pass at once. A solution is ``converged`` when it is certified:
+
+- LRTDP / RTDP: for the greedy policy ``pi`` on the states it reaches from the start,
+  ``B = (I - gamma P_pi)^-1 |V - T V|`` bounds ``V - V^pi``, and so ``V - V*`` since the
+  values stay upper bounds (admissible start, monotone backups). Converged when
+  ``B(s) <= tol * max(|V(s)|, |V(start)|)`` on every such state; ``residual = B(start)``.
+  The policy's loss at the start is then at most ``tol * V(start)`` too.
+- VI: the Gauss-Seidel bound ``gamma / (1 - gamma) * max |V_k - V_{k-1}|`` on
+  ``max_s |V(s) - V*(s)|`` is at most ``tol * |V(start)|``; ``residual`` is that bound.
+
+LRTDP labels a state when its residual is at most ``max(eps, delta * |V(s)|)``, with
+``eps = tol (1 - gamma) / 2 * |V(start)|`` (enough alone for the guarantee) and a
+relative ``delta`` that lets states near the targets, whose values are large, stop
+early when the start is far and its value tiny; the certificate is checked when the start
+is labelled, and ``delta`` shrinks (the labels are redone) until it holds.
 """
 
 from __future__ import annotations
@@ -62,7 +74,8 @@ class Solution:
         states, states the greedy policy does not reach from ``start`` (LRTDP/RTDP), and
         states where all actions are worth the same (e.g. no reachable reward).
     converged : bool
-        ``residual <= tol * |values[start]|``.
+        Certified to ``tol`` (module docstring): at least ``|values[start] - V*(start)|
+        <= tol * |values[start]|``, and the greedy policy loses at most that at the start.
     residual : float
         Error bound on ``values[start]`` (same units as the rewards).
     n_backups, n_trials : int
@@ -147,9 +160,10 @@ def _predecessors(mdp: GridMDP) -> tuple[NDArray[np.int64], NDArray[np.int32]]:
     return indptr, indices[:nnz].copy()
 
 
-def _certify(mdp: GridMDP, s0: int, gamma: float, values: NDArray[np.float64],
-             target: float) -> tuple[NDArray[np.int8], float]:
-    """Greedy policy on the start's closure and the bound on ``values[s0] - V*(s0)``."""
+def _certify(mdp: GridMDP, s0: int, gamma: float, values: NDArray[np.float64], tol: float,
+             floor: float) -> tuple[NDArray[np.int8], float, bool]:
+    """Greedy policy on the start's closure, the bound on ``values[s0] - V*(s0)``, and
+    whether every closure state is within ``tol`` (see :func:`_kernels.error_bound`)."""
     n = mdp.n_states
     policy = np.full(n, -1, np.int8)
     closure = np.empty(n, np.int64)
@@ -157,9 +171,9 @@ def _certify(mdp: GridMDP, s0: int, gamma: float, values: NDArray[np.float64],
     model = _model_args(mdp)
     count = _kernels.greedy_closure(s0, *model, mdp.reward, mdp.terminal, gamma, values,
                                     policy, closure, rho)
-    bound = _kernels.error_bound(s0, *model, mdp.terminal, gamma, values, policy, closure,
-                                 count, rho, target, 10_000)
-    return policy, float(bound)
+    b0, worst = _kernels.error_bound(s0, *model, mdp.terminal, gamma, values, policy, closure,
+                                     count, rho, tol, floor, 10_000)
+    return policy, float(b0), bool(worst <= 1.0)
 
 
 def _initial_delta(mdp: GridMDP, h: NDArray[np.float64], s0: int, gamma: float,
@@ -308,8 +322,9 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
     method : {"lrtdp", "rtdp", "vi", "auto"}
         "auto" picks LRTDP or ordered VI (:func:`choose_method`).
     tol : float
-        Relative accuracy at the start: converged when the bound on
-        ``|V(start) - V*(start)|`` is at most ``tol * |V(start)|``.
+        Relative accuracy: converged when certified that ``|V(s) - V*(s)| <= tol *
+        max(|V(s)|, |V(start)|)`` on the states the greedy policy reaches (LRTDP/RTDP) or
+        ``<= tol * |V(start)|`` everywhere (VI).
     time_budget : float, optional
         [s]. The best policy so far is returned when it runs out (``converged=False``).
     max_trials : int, optional
@@ -407,6 +422,7 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
     max_depth = 4 * max(horizon, 1) + 256
     residual = math.inf
     policy = np.full(mdp.n_states, -1, np.int8)
+    certified = False
 
     if method in ("lrtdp", "rtdp"):
         chunk = 8
@@ -425,11 +441,10 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
             if status and method == "lrtdp":
                 # Residuals relative to each state's own value are not a certificate by
                 # themselves: bound the start's error, and tighten and relabel if needed.
-                target = tol_f * max(abs(float(values[s0])), floor)
-                _, bound = _certify(mdp, s0, g, values, target)
-                if bound > target:
+                _, _b0, ok = _certify(mdp, s0, g, values, tol_f, floor)
+                if not ok:
                     resets += 1
-                    delta = 0.0 if resets >= 6 else delta * min(0.5, 0.5 * target / bound)
+                    delta = 0.0 if resets >= 6 else delta * 0.25
                     solved = np.array(mdp.terminal, dtype=np.bool_)
                     status = 0
             if status or trials_left <= 0 or time.perf_counter() >= deadline:
@@ -443,8 +458,7 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
             if time.perf_counter() - tc < 0.01:
                 chunk *= 2
         if method != "vi":
-            target = tol_f * max(abs(float(values[s0])), floor)
-            policy, residual = _certify(mdp, s0, g, values, target)
+            policy, residual, certified = _certify(mdp, s0, g, values, tol_f, floor)
 
     if method == "vi":
         order = np.argsort(-h, kind="stable").astype(np.int64)
@@ -464,11 +478,11 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
                 chunk *= 2
         _kernels.greedy_all(*model, mdp.reward, mdp.terminal, g, values, policy)
         residual = float(stats[2]) if stats[1] > 0 else math.inf
-    scale = max(abs(float(values[s0])), floor)
+        certified = bool(done)
     if mdp.terminal[s0]:
-        residual = 0.0
+        residual, certified = 0.0, True
     return Solution(
-        values=values, policy=policy, converged=bool(residual <= tol_f * scale),
+        values=values, policy=policy, converged=certified,
         residual=residual, n_backups=int(stats[0]), n_trials=int(stats[1]),
         elapsed=time.perf_counter() - t0, start=s0, method=ran, gamma=g, tol=tol_f, mdp=mdp,
         heuristic=np.array(h, dtype=np.float64), solved=solved,

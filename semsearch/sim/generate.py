@@ -15,7 +15,8 @@ a room with probability 0.85 (annotation 2), 0.35 (annotation 1), or 0.5 if the 
 is 0 but the houses hold it there at least 3 times (televisions, sinks, paintings), all
 times ``density``. Floor types stand against a wall, outside the door zones, as obstacles
 (footprint = the type's median asset size); wall types hang on a wall at 1.2-1.6 m; small
-types (and types the houses mostly hold on others, such as televisions) stand on a
+types (and types the houses mostly hold on others or hang on walls, such as televisions)
+stand on a
 receptacle of the room with ProcTHOR's frequency of that pair. Classes in
 ``ensure`` (default ``("Television",)``) appear at least once: in a room of the type that
 holds them most, on their usual receptacle (a television on a TV stand), which is placed
@@ -272,7 +273,7 @@ def generate_house(
         return float(s[0]), float(s[1]), float(s[2])
 
     def place_floor(room: _Room, cls: str, tries: int = 12) -> int | None:
-        sx, sy, sz = size_of(cls)
+        sx, _sy, sz = size_of(cls)
         taken = [boxes[j] for j in room.placed if j in boxes]
         spot = _against_wall(gen, room, (sx, sz), taken, inset, tries)
         if spot is None:
@@ -286,15 +287,13 @@ def generate_house(
 
     def place_on(room: _Room, parent: int, cls: str) -> int:
         p = raw[parent]
-        sx, sy, sz = size_of(cls)
+        sx, _sy, sz = size_of(cls)
         u = float(gen.uniform(-0.35, 0.35)) * p.size[0]
         v = float(gen.uniform(-0.35, 0.35)) * p.size[1]
         c, s = math.cos(p.yaw), math.sin(p.yaw)
         xy = (p.xy[0] + c * u - s * v, p.xy[1] + s * u + c * v)
         height = size_of(raw[parent].cls)[1]
-        raw.append(
-            _RawObject(cls=cls, xy=xy, size=(sx, sz), yaw=p.yaw, height=height, parent=parent)
-        )
+        raw.append(_RawObject(cls=cls, xy=xy, size=(sx, sz), yaw=p.yaw, height=height, parent=parent))
         room.placed.append(len(raw) - 1)
         return len(raw) - 1
 
@@ -310,7 +309,7 @@ def generate_house(
             y = float(gen.uniform(y0 + 0.3, y1 - 0.3))
             x = x1 - off if side == 1 else x0 + off
             yaw = math.pi / 2 if side == 1 else -math.pi / 2
-        sx, sy, sz = size_of(cls)
+        sx, _sy, sz = size_of(cls)
         raw.append(
             _RawObject(cls=cls, xy=(x, y), size=(sx, sz), yaw=yaw, height=float(gen.uniform(1.2, 1.6)))
         )
@@ -318,7 +317,8 @@ def generate_house(
 
     # Largest footprints first, so that beds and sofas find a wall before the stools do.
     def mostly_on_others(e: dict[str, Any]) -> bool:
-        return sum(e["on"].values()) >= 0.5 * max(sum(e["observed"].values()), 1)
+        # Held by others, or hung on walls when standing alone (televisions, paintings).
+        return sum(e["on"].values()) + e["hung"] >= 0.5 * max(sum(e["observed"].values()), 1)
 
     floor_types = sorted(
         (c for c, e in table.items() if e["size"] is not None and e["onFloor"] and not mostly_on_others(e)),
@@ -351,7 +351,9 @@ def generate_house(
                 entry = table.get(cls)
                 if entry is None or entry["size"] is None:
                     continue
-                fits = int(entry["rooms"].get(room.type, 0)) >= 1 or int(entry["observed"].get(room.type, 0)) > 0
+                fits = (
+                    int(entry["rooms"].get(room.type, 0)) >= 1 or int(entry["observed"].get(room.type, 0)) > 0
+                )
                 if fits and gen.random() < min(1.0, q * dens):
                     place_on(room, k, cls)
 
@@ -359,7 +361,10 @@ def generate_house(
         if any(o.cls == cls for o in raw):
             continue
         entry = table[cls]
-        score = {r.type: (int(entry["rooms"].get(r.type, 0)), int(entry["observed"].get(r.type, 0))) for r in room_list}
+        score = {
+            r.type: (int(entry["rooms"].get(r.type, 0)), int(entry["observed"].get(r.type, 0)))
+            for r in room_list
+        }
         room = max(room_list, key=lambda r: (score[r.type], -r.index))
         below = sorted(entry["on"].items(), key=lambda kv: (-kv[1], kv[0]))
         done = False
@@ -375,11 +380,11 @@ def generate_house(
                 done = True
                 break
         if not done:
-            k = place_floor(room, cls, tries=64) if entry["onFloor"] else None
-            if k is None:
+            spot = place_floor(room, cls, tries=64) if entry["onFloor"] else None
+            if spot is None:
                 place_wall(room, cls)
-                k = len(raw) - 1
-            protected.add(k)
+                spot = len(raw) - 1
+            protected.add(spot)
 
     # -- assemble and repair ----------------------------------------------------------------
     lo = np.min(np.array(polygons)[:, :2], axis=0)
@@ -388,9 +393,9 @@ def generate_house(
     rect_polys = [np.array([(a, b), (c, b), (c, d), (a, d)]) for a, b, c, d in polygons]
     label_of = {r.index: (2 if n > 1 else 1) + i for i, r in enumerate(room_list)}
     for _ in range(len(raw) + 1):
-        for i, r in enumerate(raw):
+        for i, ro in enumerate(raw):
             owner = next(rm for rm in room_list if i in rm.placed)
-            r.room = label_of[owner.index]
+            ro.room = label_of[owner.index]
         world = assemble_world(
             name=name or "generated_house",
             resolution=res,
@@ -411,8 +416,8 @@ def generate_house(
         keep = [i for i in range(len(raw)) if i not in drop]
         remap = {old: new for new, old in enumerate(keep)}
         raw = [raw[i] for i in keep]
-        for r in raw:
-            r.parent = remap.get(r.parent, -1) if r.parent >= 0 else -1
+        for ro in raw:
+            ro.parent = remap.get(ro.parent, -1) if ro.parent >= 0 else -1
         for rm in room_list:
             rm.placed = [remap[i] for i in rm.placed if i in remap]
         boxes = {remap[i]: b for i, b in boxes.items() if i in remap}
@@ -431,7 +436,7 @@ def _first_problem(
     """Index of an obstacle to remove, or None if every room and object is reachable."""
     nav = world.navigable_mask(radius)
     grid = world.occupancy
-    reach_cells = int(math.ceil(1.0 / grid.resolution))
+    reach_cells = math.ceil(1.0 / grid.resolution)
     bad_rooms = []
     for rm in room_list:
         if not (nav & (world.rooms == label_of[rm.index])).any():

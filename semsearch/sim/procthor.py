@@ -99,7 +99,9 @@ def _load_house(source: Any) -> tuple[dict[str, Any], str]:
         raise ValueError(f"source must hold a JSON object (a house), got {type(data).__name__}")
     for key in ("rooms", "walls"):
         if not isinstance(data.get(key), list) or not data[key]:
-            raise ValueError(f"house {name!r} must have a non-empty list {key!r}, got {_short(data.get(key))}")
+            raise ValueError(
+                f"house {name!r} must have a non-empty list {key!r}, got {_short(data.get(key))}"
+            )
     return data, name
 
 

@@ -18,7 +18,9 @@ What becomes what (the rules of :mod:`semsearch.sim.world`):
 - walls: bands of ``wall_thickness`` (0.1 m) around every wall segment;
 - doors: a door segment whose two sides (probed ``0.3 m`` off its midpoint) are both floor
   is cut through the walls and listed; others (entrances, balcony windows drawn as doors on
-  the outer wall) stay closed;
+  the outer wall) stay closed. Thick walls drawn as two parallel faces, and the few doors
+  drawn beside their wall, are cut through as well (walls parallel to the door, alongside it,
+  up to 0.3 m away);
 - rooms: their type through :data:`R2V_ROOM_TYPES`; a ``+``-joined open plan takes the
   first of its parts in the order of :data:`R2V_JOINED_PRIORITY` (a kitchen-living room
   is a Kitchen: its fixtures are kitchen fixtures);
@@ -31,7 +33,6 @@ What becomes what (the rules of :mod:`semsearch.sim.world`):
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
@@ -141,10 +142,35 @@ def _segments(value: Any, what: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64).reshape(-1, 4)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"record field {what!r} must be a list of [x0, y0, x1, y1], got {_short(value)}") from exc
+        raise ValueError(
+            f"record field {what!r} must be a list of [x0, y0, x1, y1], got {_short(value)}"
+        ) from exc
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"record field {what!r} must be finite, got {_short(value)}")
     return arr
+
+
+def _parallel_offset(door: np.ndarray, walls: np.ndarray, max_gap: float = 0.3) -> float:
+    """How far [m] the farthest wall parallel to ``door`` and alongside it lies, up to ``max_gap``.
+
+    Plans draw thick walls as their two faces, and a few doors beside their wall; a door cut
+    must pass all of these.
+    """
+    d = door[1] - door[0]
+    length = float(np.hypot(*d))
+    u = d / length
+    n = np.array([-u[1], u[0]])
+    best = 0.0
+    for p, q in walls:
+        w = q - p
+        lw = float(np.hypot(*w))
+        if lw == 0.0 or abs(u[0] * w[1] - u[1] * w[0]) > 0.05 * lw:
+            continue
+        off = abs(float((p - door[0]) @ n))
+        s0, s1 = sorted((float((p - door[0]) @ u), float((q - door[0]) @ u)))
+        if off <= max_gap and s0 < length and s1 > 0.0:
+            best = max(best, off)
+    return best
 
 
 def _floor_and_rooms(
@@ -169,11 +195,9 @@ def _floor_and_rooms(
 
     half = _wall_half(wall_thickness, res)
     closed = _band_mask(shape, res, origin, np.concatenate([walls, doors]).reshape(-1, 2, 2), half)
-    open_space, n = ndi.label(~closed)
+    open_space, _n = ndi.label(~closed)
     border = np.unique(
-        np.concatenate(
-            [open_space[0, :], open_space[-1, :], open_space[:, 0], open_space[:, -1]]
-        )
+        np.concatenate([open_space[0, :], open_space[-1, :], open_space[:, 0], open_space[:, -1]])
     )
     outside = np.isin(open_space, border[border > 0])
     grown = labels.copy()
@@ -233,7 +257,7 @@ def load_r2v(
     drawn, or specks of a few square centimetres typed "other". With ``robot_radius`` set
     (the default 0.18 m), the world keeps the free space connected to the largest region
     where such a robot can go (:meth:`World.navigable_mask`); free space not connected to
-    it becomes occupied, with its rooms and objects. A room left with no navigable cell (a
+    it becomes occupied, with its rooms, objects and doors. A room left with no navigable cell (a
     speck, a closet behind a door narrower than the robot) loses its label (0) and type; its
     cells stay as they are. Every remaining room can then be entered.
 
@@ -274,7 +298,7 @@ def load_r2v(
     px_min = float(walls_px[:, [0, 2]].min())
     py_max = float(walls_px[:, [1, 3]].max())
 
-    def to_world(px: np.ndarray) -> np.ndarray:
+    def to_world(px: Any) -> np.ndarray:
         a = np.asarray(px, dtype=np.float64).reshape(-1, 2)
         return np.column_stack(((a[:, 0] - px_min) * scale, (py_max - a[:, 1]) * scale))
 
@@ -301,6 +325,7 @@ def load_r2v(
 
     # Interior doors: both sides of the midpoint are floor.
     keep = []
+    depths: list[float] = []
     probe = 0.3
     for seg in doors:
         d = seg[1] - seg[0]
@@ -315,6 +340,7 @@ def load_r2v(
         ok = (row >= 0) & (row < shape[0]) & (col >= 0) & (col < shape[1])
         if ok.all() and inside[row, col].all():
             keep.append(seg)
+            depths.append(_wall_half(wall_thickness, res) + res + _parallel_offset(seg, walls))
 
     block = {str(o) for o in obstacles}
     raw = []
@@ -354,6 +380,7 @@ def load_r2v(
         walls=walls,
         wall_thickness=wall_thickness,
         doors=np.array(keep).reshape(-1, 2, 2),
+        door_depths=depths,
         objects=raw,
     )
     if robot_radius is None:
@@ -394,4 +421,23 @@ def _prune_unreachable(world: World, robot_radius: float) -> World:
                 continue
         room = o.room_id if o.room_id in reached else int(room_at(labels, rc)[0])
         objects.append(replace(o, room_id=room))
-    return replace(world, occupancy=grid, rooms=labels, room_types=types, objects=tuple(objects))
+    # Doors onto space that was dropped are no doors any more.
+    new_free = occ == 0
+    reach = 0.05 + 2.0 * grid.resolution
+    doors = []
+    for seg in world.doors:
+        d = seg[1] - seg[0]
+        n = np.array([-d[1], d[0]]) / max(float(np.hypot(*d)), 1e-12)
+        m = 0.5 * (seg[0] + seg[1])
+        pts = m + np.linspace(-reach, reach, 9)[:, None] * n
+        rc = grid.world_to_cell(pts)
+        if grid.cell_inside(rc).all() and new_free[rc[:, 0], rc[:, 1]].all():
+            doors.append(seg)
+    return replace(
+        world,
+        occupancy=grid,
+        rooms=labels,
+        room_types=types,
+        objects=tuple(objects),
+        doors=np.array(doors).reshape(-1, 2, 2),
+    )

@@ -100,7 +100,8 @@ def unicycle_step(pose: ArrayLike, v: float, omega: float, dt: float) -> NDArray
     >>> np.round(unicycle_step([0.0, 0.0, 0.0], 1.0, np.pi, 1.0), 6).tolist()
     [0.0, 0.63662, 3.141593]
     """
-    x, y, th = (float(p) for p in pose)
+    p = np.asarray(pose, dtype=np.float64)
+    x, y, th = float(p[0]), float(p[1]), float(p[2])
     if abs(omega) < 1e-9:
         x += v * dt * math.cos(th + 0.5 * omega * dt)
         y += v * dt * math.sin(th + 0.5 * omega * dt)

@@ -90,7 +90,9 @@ def _load_grid(base: Path, spec: Any) -> OccupancyGrid:
         allowed = {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode"}
         extra = set(spec) - allowed
         if extra:
-            raise ValueError(f"scenario field 'map' has unknown key(s) {sorted(extra)}; allowed {sorted(allowed)}")
+            raise ValueError(
+                f"scenario field 'map' has unknown key(s) {sorted(extra)}; allowed {sorted(allowed)}"
+            )
         if "resolution" not in spec:
             raise ValueError("scenario field 'map' with 'image' needs 'resolution' [m/pixel]")
         res = _num("map.resolution", spec["resolution"])
@@ -139,7 +141,9 @@ def _load_rooms(base: Path, spec: Any, grid: OccupancyGrid) -> tuple[np.ndarray,
             )
         raw_types = spec.get("types")
         if not isinstance(raw_types, Mapping):
-            raise ValueError(f"scenario field rooms.types must map room ids to types, got {_short(raw_types)}")
+            raise ValueError(
+                f"scenario field rooms.types must map room ids to types, got {_short(raw_types)}"
+            )
         types: dict[int, str] = {}
         for k, v in raw_types.items():
             try:
@@ -147,7 +151,9 @@ def _load_rooms(base: Path, spec: Any, grid: OccupancyGrid) -> tuple[np.ndarray,
             except (TypeError, ValueError):
                 raise ValueError(f"scenario field rooms.types has a non-integer key {k!r}") from None
             if key < 1 or not isinstance(v, str) or not v:
-                raise ValueError(f"scenario field rooms.types[{k!r}] must be a type name for an id >= 1, got {v!r}")
+                raise ValueError(
+                    f"scenario field rooms.types[{k!r}] must be a type name for an id >= 1, got {v!r}"
+                )
             types[key] = v
         missing = sorted(set(np.unique(labels).tolist()) - {0} - set(types))
         if missing:
@@ -164,11 +170,14 @@ def _load_rooms(base: Path, spec: Any, grid: OccupancyGrid) -> tuple[np.ndarray,
             raise ValueError(f"scenario rooms.polygons need a map with origin yaw 0, got {oyaw!r}")
         for k, room in enumerate(polys):
             if not isinstance(room, Mapping) or not isinstance(room.get("type"), str) or not room["type"]:
-                raise ValueError(f"scenario field rooms.polygons[{k}] needs a 'type' name, got {_short(room)}")
+                raise ValueError(
+                    f"scenario field rooms.polygons[{k}] needs a 'type' name, got {_short(room)}"
+                )
             pts = room.get("polygon")
             if not isinstance(pts, list) or len(pts) < 3:
                 raise ValueError(
-                    f"scenario field rooms.polygons[{k}].polygon must list >= 3 [x, y] points, got {_short(pts)}"
+                    f"scenario field rooms.polygons[{k}].polygon must list >= 3 [x, y] points, "
+                    f"got {_short(pts)}"
                 )
             poly = np.array([_vec(f"rooms.polygons[{k}].polygon[{j}]", q, 2) for j, q in enumerate(pts)])
             labels[_polygon_mask(grid.shape, grid.resolution, (ox, oy), poly)] = k + 1
@@ -244,7 +253,9 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
             raise ValueError(f"scenario field {f} must be an object, got {_short(o)}")
         bad = set(o) - _OBJECT_KEYS
         if bad:
-            raise ValueError(f"scenario field {f} has unknown key(s) {sorted(bad)}; allowed {sorted(_OBJECT_KEYS)}")
+            raise ValueError(
+                f"scenario field {f} has unknown key(s) {sorted(bad)}; allowed {sorted(_OBJECT_KEYS)}"
+            )
         for key in ("class", "x", "y"):
             if key not in o:
                 raise ValueError(f"scenario field {f} lacks {key!r}")
@@ -276,8 +287,8 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
         obj = WorldObject(
             id=oid,
             cls=cls,
-            xy=xy,
-            size=size,
+            xy=np.array(xy, dtype=np.float64),
+            size=np.array(size, dtype=np.float64),
             yaw=_num(f"{f}.yaw", o.get("yaw", 0.0)),
             room_id=room,
             height=height,
@@ -286,17 +297,23 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
         )
         if obj.obstacle:
             if grid.origin[2] != 0.0:
-                raise ValueError(f"scenario obstacle objects need a map with origin yaw 0, got {grid.origin[2]!r}")
+                raise ValueError(
+                    f"scenario obstacle objects need a map with origin yaw 0, got {grid.origin[2]!r}"
+                )
             rr, cc = footprint_cells(grid, obj)
             data[rr, cc] = OCCUPIED
         objects.append(obj)
     ids = [o.id for o in objects]
     if len(set(ids)) != len(ids):
-        raise ValueError(f"scenario field objects has duplicate ids {sorted({i for i in ids if ids.count(i) > 1})}")
+        raise ValueError(
+            f"scenario field objects has duplicate ids {sorted({i for i in ids if ids.count(i) > 1})}"
+        )
 
     raw_doors = doc.get("doors", [])
     if not isinstance(raw_doors, list):
-        raise ValueError(f"scenario field 'doors' must be a list of [x0, y0, x1, y1], got {_short(raw_doors)}")
+        raise ValueError(
+            f"scenario field 'doors' must be a list of [x0, y0, x1, y1], got {_short(raw_doors)}"
+        )
     doors = np.array([_vec(f"doors[{k}]", d, 4) for k, d in enumerate(raw_doors)]).reshape(-1, 2, 2)
 
     raw_eps = doc.get("episodes", [])
@@ -307,14 +324,16 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
     for k, e in enumerate(raw_eps):
         f = f"episodes[{k}]"
         if not isinstance(e, Mapping) or set(e) != {"start", "target"}:
-            raise ValueError(f"scenario field {f} must be an object with 'start' and 'target', got {_short(e)}")
+            raise ValueError(
+                f"scenario field {f} must be an object with 'start' and 'target', got {_short(e)}"
+            )
         start = _vec(f"{f}.start", e["start"], 3)
         if not isinstance(e["target"], str) or not e["target"]:
             raise ValueError(f"scenario field {f}.target must be a class name, got {_short(e['target'])}")
         rc = grid.world_to_cell(start[:2])
         if not grid.cell_inside(rc)[0] or not free[rc[0, 0], rc[0, 1]]:
             raise ValueError(f"scenario field {f}.start {start} must lie on a free cell of the map")
-        episodes.append(Episode(start=start, target=e["target"]))
+        episodes.append(Episode(start=np.array(start, dtype=np.float64), target=e["target"]))
     return World(
         occupancy=grid.with_data(data),
         rooms=labels,

@@ -35,7 +35,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from semsearch._validation import _short, as_float_array, check_finite_scalar, check_positive, check_probability
+from semsearch._validation import (
+    _short,
+    as_float_array,
+    check_finite_scalar,
+    check_positive,
+    check_probability,
+)
 from semsearch.mapping.detector import DirichletDetectorModel
 from semsearch.mapping.grid import OccupancyGrid
 from semsearch.mapping.raycast import cast_rays, lines_of_sight
@@ -99,7 +105,8 @@ class RangeSensorConfig:
     range_noise_std: float = 0.01
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_beams, bool) or not isinstance(self.n_beams, (int, np.integer)) or self.n_beams < 1:
+        n = self.n_beams
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"n_beams must be an int >= 1, got {_short(self.n_beams)}")
         fov = check_positive("fov", self.fov, "rad")
         if fov > 2.0 * math.pi + 1e-12:

@@ -25,7 +25,9 @@ NEES. ``perfect=True`` gives zero error with a tiny reported covariance
 
 Occupancy grid (:class:`LogOddsMapper`): the range scans, measured from the *true* pose,
 are integrated at the *estimated* pose into float32 log-odds (inverse sensor model:
-crossed cells ``l_free``, end cells of returns ``l_occ``, clamped to [l_min, l_max]),
+crossed cells ``l_free``, the cell half a cell beyond each return ``l_occ`` (a return
+lies on the surface of the cell behind it; the offset keeps range noise from marking the
+free cell in front), clamped to [l_min, l_max]),
 and thresholded into the tri-state grid (occupied above ``occupied_threshold``, free
 below ``free_threshold``, unknown between). A real SLAM would also correct the map at a
 loop closure; this stand-in keeps what was integrated, so pose errors blur the map as
@@ -42,7 +44,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from semsearch._validation import _short, as_float_array, check_covariance, check_finite_scalar, check_positive
+from semsearch._validation import (
+    _short,
+    as_float_array,
+    check_covariance,
+    check_finite_scalar,
+    check_positive,
+)
 from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from semsearch.mapping.raycast import integrate_scan
 
@@ -57,7 +65,7 @@ def _wrap(a: float) -> float:
     return math.pi if w == -math.pi else w
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class SlamConfig:
     """Parameters of the SLAM stand-in (module docstring).
 
@@ -117,7 +125,9 @@ class SlamConfig:
         object.__setattr__(self, "correction_cov", _as_cov("correction_cov", self.correction_cov, pd=True))
         period = float(self.correction_period)
         if not period > 0.0:
-            raise ValueError(f"correction_period must be > 0 [s] (inf: never), got {self.correction_period!r}")
+            raise ValueError(
+                f"correction_period must be > 0 [s] (inf: never), got {self.correction_period!r}"
+            )
         if not self.l_min <= 0.0 <= self.l_max or not self.free_threshold < self.occupied_threshold:
             raise ValueError(
                 "need l_min <= 0 <= l_max and free_threshold < occupied_threshold, got "
@@ -251,10 +261,14 @@ class LogOddsMapper:
         sensor frame [rad], ``ranges`` [m] with NaN for no return."""
         p = as_float_array("pose", pose, (3,))
         r = np.asarray(ranges, dtype=np.float64)
-        r = np.where(np.isnan(r), max_range, r)
+        # A return lies on the surface, the boundary of the cell behind it; half a cell
+        # further in, range noise below half a cell cannot mark the free cell before it.
+        offset = 0.5 * self.geometry.resolution
+        reach = max_range + offset
+        r = np.where(np.isnan(r), reach, r + offset)
         cfg = self.config
         integrate_scan(
-            self.logodds, self.geometry, p[:2], np.asarray(angles, dtype=np.float64) + p[2], r, max_range,
+            self.logodds, self.geometry, p[:2], np.asarray(angles, dtype=np.float64) + p[2], r, reach,
             l_free=cfg.l_free, l_occ=cfg.l_occ, l_min=cfg.l_min, l_max=cfg.l_max, mark=self._mark,
         )
 

@@ -103,7 +103,7 @@ def _check_name(name: str, value: Any) -> str:
     return value
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class WorldObject:
     """One true object of the world.
 
@@ -137,6 +137,8 @@ class WorldObject:
     >>> o = WorldObject(id=1, cls="Sofa", xy=(1.0, 2.0), size=(2.0, 0.9), yaw=4.0, room_id=1)
     >>> o.xy.tolist(), round(o.yaw, 4), o.obstacle
     ([1.0, 2.0], -2.2832, False)
+    >>> o == WorldObject.from_dict(o.to_dict())
+    True
     """
 
     id: int
@@ -169,6 +171,14 @@ class WorldObject:
         object.__setattr__(self, "obstacle", bool(self.obstacle))
         object.__setattr__(self, "parent", _check_int("parent", self.parent, 0))
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, WorldObject):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash((self.id, self.cls))
+
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python fields (JSON-serialisable)."""
         return {
@@ -190,8 +200,8 @@ class WorldObject:
         return cls(
             id=d["id"],
             cls=d["class"],
-            xy=(d["x"], d["y"]),
-            size=d.get("size", DEFAULT_OBJECT_SIZE),
+            xy=np.array([d["x"], d["y"]], dtype=np.float64),
+            size=np.asarray(d.get("size", DEFAULT_OBJECT_SIZE), dtype=np.float64),
             yaw=d.get("yaw", 0.0),
             room_id=d.get("room", 0),
             height=d.get("height", 0.0),
@@ -200,7 +210,7 @@ class WorldObject:
         )
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Episode:
     """A search task in a world: where the robot starts and what it looks for.
 
@@ -223,6 +233,14 @@ class Episode:
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", readonly(as_float_array("start", self.start, (3,)).copy()))
         object.__setattr__(self, "target", _check_name("target", self.target))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Episode):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash(self.target)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python fields (JSON-serialisable)."""
@@ -286,8 +304,10 @@ class World:
         if not isinstance(self.occupancy, OccupancyGrid):
             raise TypeError(f"occupancy must be an OccupancyGrid, got {type(self.occupancy).__name__}")
         rooms = self.rooms
-        if not isinstance(rooms, np.ndarray) or rooms.dtype == np.bool_ or not np.issubdtype(
-            rooms.dtype, np.integer
+        if (
+            not isinstance(rooms, np.ndarray)
+            or rooms.dtype == np.bool_
+            or not np.issubdtype(rooms.dtype, np.integer)
         ):
             raise TypeError(f"rooms must be an integer numpy array, got {_short(rooms)}")
         if rooms.shape != self.occupancy.shape:
@@ -477,9 +497,7 @@ class World:
         >>> w.save(p)
         >>> v = World.load(p)
         >>> bool((v.occupancy.data == w.occupancy.data).all()), v.objects == w.objects
-        (True, False)
-        >>> [a.to_dict() for a in v.objects] == [a.to_dict() for a in w.objects]
-        True
+        (True, True)
         """
         p = Path(path)
         if not p.is_file():
@@ -535,14 +553,14 @@ def _window(
 ) -> tuple[slice, slice, NDArray[np.float64], NDArray[np.float64]] | None:
     """Row/col slices covering the world box [lo, hi] and the centres (x row, y col) there."""
     ox, oy = origin
-    c0 = max(int(math.floor((lo[0] - ox) / res)) - 1, 0)
-    c1 = min(int(math.floor((hi[0] - ox) / res)) + 2, grid_shape[1])
-    r0 = max(int(math.floor((lo[1] - oy) / res)) - 1, 0)
-    r1 = min(int(math.floor((hi[1] - oy) / res)) + 2, grid_shape[0])
+    c0 = max(math.floor((lo[0] - ox) / res) - 1, 0)
+    c1 = min(math.floor((hi[0] - ox) / res) + 2, grid_shape[1])
+    r0 = max(math.floor((lo[1] - oy) / res) - 1, 0)
+    r1 = min(math.floor((hi[1] - oy) / res) + 2, grid_shape[0])
     if c0 >= c1 or r0 >= r1:
         return None
-    xs = ox + (np.arange(c0, c1) + 0.5) * res
-    ys = oy + (np.arange(r0, r1) + 0.5) * res
+    xs = ox + (np.arange(c0, c1, dtype=np.float64) + 0.5) * res
+    ys = oy + (np.arange(r0, r1, dtype=np.float64) + 0.5) * res
     return slice(r0, r1), slice(c0, c1), xs, ys
 
 
@@ -583,7 +601,7 @@ def _rect_mask_into(
     a = np.asarray(axis, dtype=np.float64)
     n = np.array([-a[1], a[0]])
     ext = abs(a) * half_u + abs(n) * half_v
-    win = _window(out.shape, res, origin, c - ext, c + ext)  # type: ignore[arg-type]
+    win = _window((out.shape[0], out.shape[1]), res, origin, c - ext, c + ext)
     if win is None:
         return
     rs, cs, xs, ys = win
@@ -655,6 +673,7 @@ def assemble_world(
     walls: NDArray[Any],
     wall_thickness: float = 0.1,
     doors: NDArray[Any],
+    door_depths: Sequence[float] | None = None,
     objects: Iterable[_RawObject] = (),
     episodes: Sequence[Episode] = (),
 ) -> World:
@@ -663,7 +682,9 @@ def assemble_world(
     ``room_polygons[k]`` is room ``k + 1`` (or ``room_labels`` gives the raster directly);
     ``inside`` is the building's floor (default: the union of the rooms); ``walls`` (M, 2, 2)
     and ``doors`` (N, 2, 2) are segments [m]. Doors are cut and listed as given (the loader
-    drops exterior doors). Objects are assigned ids 1..N in order.
+    drops exterior doors); ``door_depths`` [m] overrides the half-depth of each cut (default
+    ``half_thickness + resolution``), for doors drawn beside their wall. A cut frees only
+    floor and wall cells. Objects are assigned ids 1..N in order.
     """
     res = float(resolution)
     org = (float(origin[0]), float(origin[1]))
@@ -678,12 +699,16 @@ def assemble_world(
     wall = _band_mask(shape, res, org, np.asarray(walls).reshape(-1, 2, 2), half)
     cut = np.zeros(shape, dtype=bool)
     door_arr = np.asarray(doors, dtype=np.float64).reshape(-1, 2, 2)
-    for seg in door_arr:
+    depths = [half + res] * len(door_arr) if door_depths is None else list(door_depths)
+    if len(depths) != len(door_arr):
+        raise ValueError(f"door_depths must have one entry per door ({len(door_arr)}), got {len(depths)}")
+    for seg, depth in zip(door_arr, depths):
         d = seg[1] - seg[0]
         length = float(np.hypot(*d))
         if length == 0.0:
             continue
-        _rect_mask_into(cut, res, org, 0.5 * (seg[0] + seg[1]), d / length, 0.5 * length, half + res)
+        _rect_mask_into(cut, res, org, 0.5 * (seg[0] + seg[1]), d / length, 0.5 * length, max(depth, half + res))
+    cut &= floor | wall
     wall &= ~cut
     occ = np.where(floor | cut, FREE, OCCUPIED).astype(np.int8)
     occ[wall] = OCCUPIED
@@ -704,8 +729,8 @@ def assemble_world(
         WorldObject(
             id=i + 1,
             cls=r.cls,
-            xy=r.xy,
-            size=r.size,
+            xy=np.array(r.xy, dtype=np.float64),
+            size=np.array(r.size, dtype=np.float64),
             yaw=r.yaw,
             room_id=0,
             height=max(0.0, r.height),
@@ -732,9 +757,9 @@ def assemble_world(
         from semsearch.mapping.rooms import room_at
 
         room_of[:] = room_at(labels, rc_all)
-    for i, r in enumerate(raw):
-        if r.room >= 0:
-            room_of[i] = r.room
+    for i, ro in enumerate(raw):
+        if ro.room >= 0:
+            room_of[i] = ro.room
     # Children take their root's room.
     for i, o in enumerate(prelim):
         if o.parent:
@@ -749,7 +774,9 @@ def assemble_world(
         if not free[r, c] and not _on_footprint(o, prelim, grid, xy):
             target = int(room_of[i])
             if target not in per_room_index:
-                allowed = free & (labels == target) if target > 0 and (free & (labels == target)).any() else free
+                allowed = (
+                    free & (labels == target) if target > 0 and (free & (labels == target)).any() else free
+                )
                 _, idx = ndi.distance_transform_edt(~allowed, return_indices=True)
                 per_room_index[target] = (idx[0], idx[1])
             ir, ic = per_room_index[target]
@@ -805,8 +832,8 @@ def grid_geometry(
     hi_a = np.asarray(hi, dtype=np.float64) + margin
     ox = math.floor(lo_a[0] / res) * res
     oy = math.floor(lo_a[1] / res) * res
-    w = int(math.ceil((hi_a[0] - ox) / res))
-    h = int(math.ceil((hi_a[1] - oy) / res))
+    w = math.ceil((hi_a[0] - ox) / res)
+    h = math.ceil((hi_a[1] - oy) / res)
     if h * w > 40_000_000:
         raise ValueError(
             f"resolution={resolution!r} m gives a grid of {h}x{w} cells for a "

@@ -663,7 +663,7 @@ def _duplicate_pair(**kw) -> tuple[MapObject, MapObject, Detection]:
             n_observations=50, last_seen=3.0)
     d = _mo(id=1, mean=[4.1, 0.0], cov=np.eye(2) * 0.01, class_probs=[0.4, 0.3, 0.3], room_id=4,
             last_seen=2.0, **kw)
-    det = Detection(range=4.1, bearing=0.0, meas_cov=MERGE_SD, confidences=[0.5, 0.3, 0.2])
+    det = Detection(range=4.1, bearing=0.0, meas_cov=MERGE_SD, confidences=np.array([0.5, 0.3, 0.2]))
     return a, d, det
 
 
@@ -733,7 +733,7 @@ def test_objects_seen_in_one_frame_are_never_merged() -> None:
     zero = np.zeros((3, 3))
     om = ObjectMap.from_objects(("a", "b", "c"), [a, d])
     # Frame 1: the detector reports two objects, one at each.
-    both = [Detection(range=4.0, bearing=0.0, meas_cov=MERGE_SD, confidences=[0.5, 0.3, 0.2]), det]
+    both = [Detection(range=4.0, bearing=0.0, meas_cov=MERGE_SD, confidences=np.array([0.5, 0.3, 0.2])), det]
     res = om.update(both, [0.0, 0.0, 0.0], zero, time=4.0)
     assert res.assignment == (0, 1) and res.merged == ()
     after = om.objects
@@ -745,12 +745,39 @@ def test_objects_seen_in_one_frame_are_never_merged() -> None:
     assert restored.update([det], [0.0, 0.0, 0.0], zero, time=5.0).merged == ((0, 1),)
 
 
+@pytest.mark.parametrize("merge", [True, False])
+def test_a_class_gate_duplicate_rejoins_its_object(merge) -> None:
+    """A sharp detector's confidently wrong detection fails the class gate of its object and
+    starts a duplicate wherever it lies; class-ambiguous detections then go to the duplicate
+    (nearer, broader) until its class belief is compatible again, and it merges back."""
+    sharp = DirichletDetectorModel(alphas=np.ones((3, 3)) + 4 * np.eye(3))
+    pose = np.zeros(3)
+    a = _mo(id=0, mean=[3.0, 1.0], cov=np.eye(2) * 0.01**2, class_probs=[1 - 2e-12, 1e-12, 1e-12],
+            n_observations=270)
+    om = ObjectMap.from_objects(("a", "b", "c"), [a], detector_model=sharp, merge=merge)
+    wrong = [0.02, 0.5, 0.48]
+    assert sharp.update([1 / 3] * 3, wrong) @ a.class_probs < om.min_class_overlap
+    res = om.update([_det(h(np.array([3.03, 1.0]), pose), wrong)], pose, POSE_COV, time=1.0)
+    assert res.created == (1,)  # the duplicate
+    ambiguous = [0.6, 0.2, 0.2]
+    res = om.update([_det(h(np.asarray(om[1].mean), pose), ambiguous)], pose, POSE_COV, time=2.0)
+    assert res == ObjectMapUpdate(created=(), updated=(1,), assignment=(1,))
+    assert om[1].class_probs @ om[0].class_probs < om.min_class_overlap  # not yet compatible
+    res = om.update([_det(h(np.asarray(om[1].mean), pose), ambiguous)], pose, POSE_COV, time=3.0)
+    if merge:
+        assert res == ObjectMapUpdate(created=(), updated=(0,), assignment=(0,), merged=((0, 1),))
+        assert len(om) == 1 and om[0].n_observations == 273 and om[0].class_probs[0] > 0.999
+        assert np.linalg.norm(om[0].mean - [3.0, 1.0]) < 0.01
+    else:
+        assert res.updated == (1,) and len(om) == 2
+
+
 def test_class_incompatible_objects_are_not_merged() -> None:
     sharp = DirichletDetectorModel(alphas=np.ones((3, 3)) + 20 * np.eye(3))
     a, d, det = _duplicate_pair()
     a = _mo(**{**a.to_dict(), "class_probs": [0.9998, 1e-4, 1e-4]})
     d = _mo(**{**d.to_dict(), "class_probs": [1e-4, 0.9998, 1e-4]})
-    det = Detection(range=4.1, bearing=0.0, meas_cov=MERGE_SD, confidences=[0.1, 0.8, 0.1])
+    det = Detection(range=4.1, bearing=0.0, meas_cov=MERGE_SD, confidences=np.array([0.1, 0.8, 0.1]))
     om = ObjectMap.from_objects(("a", "b", "c"), [a, d], detector_model=sharp)
     res = om.update([det], [0.0, 0.0, 0.0], np.zeros((3, 3)), time=5.0)
     assert res.updated == (1,) and res.merged == () and len(om) == 2

@@ -22,15 +22,20 @@ def _truth(free, reward, terminal, slip, gamma):
 
 def _check_against_vi(sol, P, r, t, gamma, vstar, tol):
     s0 = sol.start
-    scale = max(abs(vstar[s0]), 1e-12)
+    scale = abs(vstar[s0])
+    fp = 1e-12 * (1.0 + np.abs(vstar).max())  # the reference's own accuracy
     # values within tolerance on the states the greedy policy reaches from the start
+    # (relative to their own value or the start's: the solvers' certificate)
     reach = (sol.policy >= 0) | (np.arange(len(vstar)) == s0)
     err = np.abs(sol.values - vstar)[reach]
-    assert err.max() <= tol * scale * 1.01 + 1e-12, (err.max(), scale)
+    allowed = tol * np.maximum(np.abs(vstar[reach]), scale) * 1.01 + fp
+    assert (err <= allowed).all(), (err.max(), scale)
+    assert abs(sol.values[s0] - vstar[s0]) <= tol * scale * 1.01 + fp
     # policy loss at the start
     vpi = policy_value(P, r, t, gamma, np.asarray(sol.policy))
-    assert vpi[s0] >= vstar[s0] - tol * scale * 1.01 - 1e-12
-    assert sol.residual >= abs(sol.values[s0] - vstar[s0]) - 1e-12
+    assert vpi[s0] >= vstar[s0] - tol * scale * 1.01 - fp
+    # the reported bound really bounds the error at the start
+    assert sol.residual >= abs(sol.values[s0] - vstar[s0]) - fp
 
 
 @given(grid_problems(), st.sampled_from(["lrtdp", "rtdp", "vi", "auto"]), st.integers(0, 2**32))
@@ -342,7 +347,7 @@ def test_solver_kernels_py_func_match_jit():
             cnt = k["greedy_closure"](0, *mm, mdp.reward, mdp.terminal, 0.9, v, pol, closure,
                                       rho)
             bound = k["error_bound"](0, *m[:5], structured, mdp.terminal, 0.9, v, pol,
-                                     closure, cnt, rho, 0.0, 100)
+                                     closure, cnt, rho, 1e-9, 1e-300, 100)
             out += [v, solved, st_, cnt, pol, closure[:cnt], bound]
             pol2 = np.full(n, -1, np.int8)
             out += [k["greedy_all"](*mm, mdp.reward, mdp.terminal, 0.9, v, pol2), pol2]

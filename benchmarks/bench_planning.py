@@ -582,9 +582,12 @@ def main(argv: list[str] | None = None) -> None:
         args.sizes, args.maps, args.timeout, args.py_budget = [100, 200], ["lab_a_scan"], 30.0, 5.0
     # warm the kernels once in the parent so that forked children measure steady state
     warm = make_problems(synthetic_world(40, np.random.default_rng(0)), "warm-up", None)
-    for m in ("lrtdp", "rtdp", "vi"):
-        sol = solve(warm[0]["mdp"], warm[0]["start"], GAMMA, method=m, max_trials=4)
-        solve(warm[1]["mdp"], warm[1]["start"], GAMMA, method=m, max_trials=4, value_init=sol)
+    wm = warm[0]["mdp"]
+    other = GridMDP(next_state=wm.next_state, prob=wm.prob, reward=0.5 * wm.reward,
+                    terminal=wm.terminal, cells=wm.cells, shape=wm.shape)
+    for m in ("lrtdp", "rtdp", "vi", "auto"):
+        sol = solve(wm, warm[0]["start"], GAMMA, method=m, max_trials=4)
+        solve(other, warm[0]["start"], GAMMA, method=m, max_trials=4, value_init=sol)
     problems: list[dict[str, Any]] = []
     for n in args.sizes:
         problems += make_problems(synthetic_world(n, np.random.default_rng(n)), f"grid {n}")

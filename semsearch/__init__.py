@@ -15,10 +15,27 @@ from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["Detection", "SearchParams", "__version__", "mapping", "planning", "prior"]
+__all__ = [
+    "Command",
+    "Declaration",
+    "Detection",
+    "Observation",
+    "SearchParams",
+    "__version__",
+    "mapping",
+    "planning",
+    "prior",
+    "sim",
+]
 
-_SUBMODULES = {"mapping", "planning", "prior"}
-_ATTRS = {"Detection": "semsearch.types", "SearchParams": "semsearch.params"}
+_SUBMODULES = {"mapping", "planning", "prior", "sim"}
+_ATTRS = {
+    "Command": "semsearch.types",
+    "Declaration": "semsearch.types",
+    "Detection": "semsearch.types",
+    "Observation": "semsearch.types",
+    "SearchParams": "semsearch.params",
+}
 
 
 def __getattr__(name: str) -> Any:

@@ -17,6 +17,7 @@ from semsearch.mapping.objects import (
     init_object_position,
     update_object_position,
 )
+from semsearch.mapping.raycast import cast_rays, integrate_scan, line_of_sight, lines_of_sight
 from semsearch.mapping.rooms import (
     ROOM_METHODS,
     RoomTrack,
@@ -44,8 +45,12 @@ __all__ = [
     "OccupancyGrid",
     "RoomTrack",
     "associate",
+    "cast_rays",
     "gt_labels_from_image",
     "init_object_position",
+    "integrate_scan",
+    "line_of_sight",
+    "lines_of_sight",
     "load_image_map",
     "load_map",
     "normalise_confidences",

@@ -218,6 +218,120 @@ def relaxation_bound(indptr, indices, terminal, src, gamma, start, margin, out):
 
 
 @njit
+def _bound_backup(p, next_state, prob, nbr, p0, p1, structured, gamma, arrive, settled, tau):
+    """``max_a`` of the bound of action ``a`` at ``p``: ``sum_k prob * X(s')`` with
+    ``X = arrive`` on settled states and ``tau`` elsewhere, except that outcomes staying in
+    ``p`` are solved exactly: ``h_a = (sum_{s' != p} prob * X) / (1 - gamma * P(stay))``."""
+    best = 0.0
+    for a in range(8):
+        q = 0.0
+        stay = 0.0
+        for k in range(3):
+            if structured:
+                if k == 0:
+                    n = nbr[p, a]
+                    pk = p0
+                elif k == 1:
+                    n = nbr[p, (a + 7) % 8]
+                    pk = p1
+                else:
+                    n = nbr[p, (a + 1) % 8]
+                    pk = p1
+            else:
+                n = next_state[p, a, k]
+                pk = prob[p, a, k]
+            if n == p:
+                stay += pk
+            else:
+                q += pk * (arrive[n] if settled[n] else tau)
+        q = q / (1.0 - gamma * stay)
+        if q > best:
+            best = q
+    return best
+
+
+@njit
+def slip_bound(indptr, indices, next_state, prob, nbr, p0, p1, structured, terminal, src,
+               gamma, start, margin, out):
+    """Slip-aware upper bound for rewards on terminal states; return the states settled.
+
+    A Dijkstra-like label-setting search over arrival values ``A(s) = gamma * out[s]``
+    (``A = src`` on terminal states), in decreasing order of ``A``. When a state settles
+    at heap top ``tau``, each unsettled predecessor ``p`` gets
+    ``out[p] = min(out[p], max_a sum_k prob * X(s'))`` with ``X = A`` on settled states
+    and ``tau`` on the others (a move that stays is solved exactly, see
+    :func:`_bound_backup`). New keys are at most ``gamma * tau``, so ``tau`` never
+    increases and every unsettled state's final ``A`` is at most the ``tau`` it was
+    bounded by: ``out >= T out`` (consistent), hence ``out >= V*`` (admissible), and the
+    slips are charged at their neighbours' real (lower) values where those are settled.
+    ``start`` / ``margin`` stop the search early as in :func:`relaxation_bound`; the states
+    left unsettled are then bounded with ``X = tau`` for the unsettled.
+    """
+    n_states = src.shape[0]
+    nnz = indptr[n_states]
+    arrive = np.zeros(n_states)
+    settled = np.zeros(n_states, np.bool_)
+    touched = np.zeros(n_states, np.bool_)
+    cap = n_states + nnz + 1
+    hv = np.empty(cap)
+    hi = np.empty(cap, np.int64)
+    n = 0
+    out[:] = 0.0
+    for u in range(n_states):
+        if terminal[u]:
+            arrive[u] = src[u] if src[u] > 0.0 else 0.0
+            if src[u] > 0.0:
+                touched[u] = True
+                n = _heap_push(hv, hi, n, src[u], u)
+            else:
+                settled[u] = True
+    pops = 0
+    tau = 0.0
+    stopped = False
+    while n > 0:
+        v = hv[0]
+        u = hi[0]
+        if settled[u] or v != arrive[u]:
+            n = _heap_pop(hv, hi, n)
+            continue
+        if start >= 0 and settled[start] and v < margin * out[start]:
+            tau = v
+            stopped = True
+            break
+        n = _heap_pop(hv, hi, n)
+        tau = v
+        settled[u] = True
+        pops += 1
+        for j in range(indptr[u], indptr[u + 1]):
+            p = indices[j]
+            if settled[p]:
+                continue
+            hp = _bound_backup(p, next_state, prob, nbr, p0, p1, structured, gamma, arrive,
+                               settled, tau)
+            if touched[p] and hp >= out[p]:
+                continue
+            touched[p] = True
+            out[p] = hp
+            arrive[p] = gamma * hp
+            n = _heap_push(hv, hi, n, arrive[p], p)
+    if stopped:
+        for s in range(n_states):
+            if terminal[s] or settled[s]:
+                continue
+            if touched[s]:
+                hp = _bound_backup(s, next_state, prob, nbr, p0, p1, structured, gamma,
+                                   arrive, settled, tau)
+                if hp < out[s]:
+                    out[s] = hp
+            else:
+                out[s] = tau
+    for s in range(n_states):
+        if terminal[s]:
+            out[s] = 0.0
+    return pops
+
+
+@njit
 def _arrival(n, reward, terminal, gamma, values):
     """What arriving in state ``n`` is worth: ``reward[n] + gamma * values[n]`` unless
     ``n`` is terminal."""

@@ -20,6 +20,16 @@ again and again (``h_N = gamma ** (steps - 1) * max R_nonterminal / (1 - gamma)`
 The search stops once values fall below ``gamma ** margin_steps * h(start)``; every
 state not reached by then gets the last value, which still bounds it. It ignores slip.
 
+``slip_aware=True`` (``solve(..., heuristic="slip")``) replaces ``h_T`` by a
+label-setting bound that charges slips: states settle in decreasing order of their
+arrival value ``A = gamma * h``; a state is bounded by ``max_a sum_k p_k X(s'_k)`` with
+``X = A`` for settled successors and, for the others, the current heap top ``tau``,
+which bounds every unsettled value because new keys never exceed ``gamma * tau``; a move
+that stays is solved exactly. Every successor's final ``A`` is at most the ``X`` used,
+so ``h >= T h`` again. It is exact in a 1-wide corridor and at 30 steps in the benchmark
+worlds about 1.04 V* instead of 1.27 V*, but it costs 2-4 times as much and did not make
+LRTDP consistently faster (fewer backups on some problems, more on others).
+
 Convergence is always relative to the value scale, never an absolute residual that a
 tiny ``V(start)`` would pass at once. A solution is ``converged`` when it is certified:
 
@@ -91,6 +101,10 @@ class Solution:
         As passed.
     mdp : GridMDP
         The model solved.
+    heuristic : (S,) ndarray of float64
+        The admissible heuristic used (kept for continuation).
+    solved : (S,) ndarray of bool
+        LRTDP's labels (terminal states for the other methods), kept for continuation.
     """
 
     values: NDArray[np.float64] = field(repr=False)
@@ -196,7 +210,8 @@ def _check_gamma(gamma: Any) -> float:
 
 
 def _heuristic(mdp: GridMDP, gamma: float, start: int, margin_steps: float,
-               csr: tuple[NDArray[np.int64], NDArray[np.int32]]) -> NDArray[np.float64]:
+               csr: tuple[NDArray[np.int64], NDArray[np.int32]],
+               slip_aware: bool = False) -> NDArray[np.float64]:
     indptr, indices = csr
     r = mdp.reward
     tm = mdp.terminal
@@ -207,15 +222,22 @@ def _heuristic(mdp: GridMDP, gamma: float, start: int, margin_steps: float,
     margin = gamma ** margin_steps if math.isfinite(margin_steps) else 0.0
     h = np.zeros(mdp.n_states)
     part = np.empty(mdp.n_states)
-    for src in (src_t, src_n):
-        if src.any():
-            _kernels.relaxation_bound(indptr, indices, tm, src, gamma, start, margin, part)
-            h += part
+    if src_t.any():
+        if slip_aware:
+            _kernels.slip_bound(indptr, indices, *_model_args(mdp), tm, src_t, gamma, start,
+                                margin, part)
+        else:
+            _kernels.relaxation_bound(indptr, indices, tm, src_t, gamma, start, margin, part)
+        h += part
+    if src_n.any():
+        _kernels.relaxation_bound(indptr, indices, tm, src_n, gamma, start, margin, part)
+        h += part
     return h
 
 
 def admissible_heuristic(mdp: GridMDP, gamma: float = 0.9, start: ArrayLike | int | None = None,
-                         *, margin_steps: float = 40.0) -> NDArray[np.float64]:
+                         *, margin_steps: float = 40.0,
+                         slip_aware: bool = False) -> NDArray[np.float64]:
     """An admissible, consistent upper bound ``h >= V*`` (module docstring).
 
     Parameters
@@ -228,6 +250,11 @@ def admissible_heuristic(mdp: GridMDP, gamma: float = 0.9, start: ArrayLike | in
         without, it covers every state and ``h`` is the exact relaxation value.
     margin_steps : float
         [moves], > 0.
+    slip_aware : bool
+        Bound the terminal rewards with :func:`_kernels.slip_bound` (charges slips at the
+        neighbours' bounds, tighter: at 30 steps about 1.04 V* instead of 1.27 V*) instead
+        of the deterministic relaxation. It costs 2-4 times as much and, measured, does
+        not make LRTDP consistently faster, so it is off by default.
 
     Returns
     -------
@@ -248,7 +275,7 @@ def admissible_heuristic(mdp: GridMDP, gamma: float = 0.9, start: ArrayLike | in
     g = _check_gamma(gamma)
     s0 = -1 if start is None else _start_state(mdp, start)
     m = check_positive("margin_steps", margin_steps, "moves") if start is not None else math.inf
-    return _heuristic(mdp, g, s0, m, _predecessors(mdp))
+    return _heuristic(mdp, g, s0, m, _predecessors(mdp), bool(slip_aware))
 
 
 def _start_state(mdp: GridMDP, start: Any) -> int:
@@ -308,7 +335,8 @@ def _map_values(prev: Solution, mdp: GridMDP) -> NDArray[np.float64] | None:
 def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str = "lrtdp",
           tol: float = 1e-4, time_budget: float | None = None, max_trials: int | None = None,
           value_init: Solution | ArrayLike | None = None, rng: Any = None, *,
-          margin_steps: float = 40.0, max_sweeps: int = 100_000) -> Solution:
+          margin_steps: float = 40.0, max_sweeps: int = 100_000,
+          heuristic: str = "relaxed") -> Solution:
     """Solve the MDP from ``start`` by LRTDP, RTDP or Gauss-Seidel value iteration.
 
     Parameters
@@ -341,6 +369,8 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
         See :func:`admissible_heuristic` [moves].
     max_sweeps : int
         Cap on VI sweeps when ``max_trials`` is not given.
+    heuristic : {"relaxed", "slip"}
+        The admissible heuristic (:func:`admissible_heuristic`, ``slip_aware``).
 
     Returns
     -------
@@ -378,6 +408,8 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
     s0 = _start_state(mdp, start)
     gen = check_rng(rng)
     margin = check_positive("margin_steps", margin_steps, "moves")
+    if heuristic not in ("relaxed", "slip"):
+        raise ValueError(f"heuristic must be 'relaxed' or 'slip', got {heuristic!r}")
 
     prev = value_init if isinstance(value_init, Solution) else None
     continuing = prev is not None and prev.mdp is mdp and prev.gamma == g
@@ -388,7 +420,7 @@ def solve(mdp: GridMDP, start: ArrayLike | int, gamma: float = 0.9, method: str 
         values = np.array(prev.values, dtype=np.float64)
     else:
         csr = _predecessors(mdp)
-        h = _heuristic(mdp, g, s0, margin, csr)
+        h = _heuristic(mdp, g, s0, margin, csr, heuristic == "slip")
         old: NDArray[np.float64] | None = None
         if prev is not None:
             old = _map_values(prev, mdp)

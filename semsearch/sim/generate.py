@@ -16,11 +16,11 @@ is 0 but the houses hold it there at least 3 times (televisions, sinks, painting
 times ``density``. Floor types stand against a wall, outside the door zones, as obstacles
 (footprint = the type's median asset size); wall types hang on a wall at 1.2-1.6 m; small
 types (and types the houses mostly hold on others or hang on walls, such as televisions)
-stand on a
-receptacle of the room with ProcTHOR's frequency of that pair. Classes in
-``ensure`` (default ``("Television",)``) appear at least once: in a room of the type that
-holds them most, on their usual receptacle (a television on a TV stand), which is placed
-if missing.
+stand on a receptacle of the room with ProcTHOR's frequency of that pair. Classes in
+``ensure`` (default ``("Television",)``) appear at least once in the first room of the type
+that holds them most (by annotation, then by the houses' counts: a television goes to the
+living room), on their usual receptacle (a television on a TV stand), which is placed if
+missing.
 
 Validity: if the furniture leaves a room without navigable space or an object out of reach
 (no navigable cell within 1 m) for a robot of ``robot_radius``, the largest obstacles of
@@ -358,14 +358,14 @@ def generate_house(
                     place_on(room, k, cls)
 
     for cls in ensure:
-        if any(o.cls == cls for o in raw):
-            continue
         entry = table[cls]
         score = {
             r.type: (int(entry["rooms"].get(r.type, 0)), int(entry["observed"].get(r.type, 0)))
             for r in room_list
         }
         room = max(room_list, key=lambda r: (score[r.type], -r.index))
+        if any(raw[k].cls == cls for k in room.placed):
+            continue
         below = sorted(entry["on"].items(), key=lambda kv: (-kv[1], kv[0]))
         done = False
         for parent_cls, _ in below:

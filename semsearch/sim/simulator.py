@@ -295,6 +295,16 @@ class Simulator:
     visibility_range : (float, float)
         [d_min, d_max] [m] of the visibility region (default (0.1, 5.0)).
 
+    Attributes
+    ----------
+    robot : Robot
+        The true robot (pose, ``path_length``, ``collisions``); for evaluation only.
+    slam : SlamStandIn
+        The SLAM stand-in of the episode.
+    last_detected_ids : list of int
+        True object ids of the last observation's detections (-1: false positive), as
+        ``info["detected_ids"]`` but also after :meth:`reset`; for evaluation only.
+
     Examples
     --------
     >>> from semsearch.sim import World, WorldObject
@@ -375,6 +385,7 @@ class Simulator:
         )
         self._regions: dict[int, NDArray[np.bool_]] | None = None
         self._l_cache: dict[tuple[int, int], float] = {}
+        self.last_detected_ids: list[int] = []
         self._started = False
 
     # -- Gymnasium-style API --------------------------------------------------------------
@@ -456,6 +467,7 @@ class Simulator:
         angles, ranges = scan(self.world.occupancy, pose, self.range_config, rng=self._rng_range)
         self.slam.update(pose, dt, angles, ranges, self.range_config.max_range)
         dets, ids = self.detector.detect(pose, rng=self._rng_det)
+        self.last_detected_ids = ids
         obs = Observation(
             time=self.time,
             grid=self.slam.grid(),

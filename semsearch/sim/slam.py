@@ -242,8 +242,8 @@ class LogOddsMapper:
     --------
     >>> geom = OccupancyGrid(data=np.zeros((1, 10), np.int8), resolution=0.1)
     >>> m = LogOddsMapper(geom, SlamConfig())
-    >>> m.integrate([0.05, 0.05, 0.0], [0.0], [0.52], 2.0)
-    >>> m.integrate([0.05, 0.05, 0.0], [0.0], [0.52], 2.0)
+    >>> m.integrate([0.05, 0.05, 0.0], [0.0], [0.45], 2.0)
+    >>> m.integrate([0.05, 0.05, 0.0], [0.0], [0.45], 2.0)
     >>> m.grid().data.tolist()
     [[0, 0, 0, 0, 0, 1, -1, -1, -1, -1]]
     """

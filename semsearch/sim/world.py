@@ -25,9 +25,9 @@ Decisions, written once (the loaders in :mod:`semsearch.sim.procthor`,
   whose centre falls in it, at least the centre cell) marked occupied, so they block the
   robot and the range sensor. Objects standing on others (``parent`` != 0) and objects on
   walls are not obstacles. An object's ``xy`` lies on a free cell, on its own footprint, or on
-  the footprint of the object it stands on; a loader moves any other object (a painting
-  whose centre falls in the wall band) to the nearest free cell of its room and says so in
-  the object's Notes. A sensor's line of sight to an obstacle object (or to an object on
+  the footprint of the object it stands on; the loaders move any other object (a painting
+  whose centre falls in the wall band) to the nearest free cell of its room, a few
+  centimetres. A sensor's line of sight to an obstacle object (or to an object on
   one) should therefore stop at the first cell of :meth:`World.footprint_labels` that belongs
   to it or to its parent, not require free cells up to ``xy``.
 
@@ -290,6 +290,18 @@ class World:
     ------
     TypeError, ValueError
         On malformed fields; the message names the field and the value.
+
+    Examples
+    --------
+    >>> from semsearch.sim import generate_house
+    >>> w = generate_house(0, n_rooms=2)
+    >>> w.rooms.shape == w.occupancy.shape, w.rooms.dtype
+    (True, dtype('int32'))
+    >>> sorted(w.room_types.values())
+    ['Hallway', 'Kitchen', 'LivingRoom']
+    >>> tv = w.objects_of_class("Television")[0]
+    >>> w.room_types[tv.room_id], w.object_by_id(tv.parent).cls
+    ('LivingRoom', 'TVStand')
     """
 
     occupancy: OccupancyGrid
@@ -502,18 +514,19 @@ class World:
         p = Path(path)
         if not p.is_file():
             raise ValueError(f"path not found: {str(p)!r}")
+        missing: list[str] = []
         try:
             with np.load(p, allow_pickle=False) as archive:
-                keys = set(archive.files)
-                missing = sorted({"occupancy", "rooms", "doors", "meta"} - keys)
-                if missing:
-                    raise ValueError(f"{str(p)!r} lacks the array(s) {missing}")
-                occ = archive["occupancy"]
-                rooms = archive["rooms"]
-                doors = archive["doors"]
-                meta = json.loads(archive["meta"].tobytes().decode("utf-8"))
-        except (OSError, EOFError, KeyError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+                missing = sorted({"occupancy", "rooms", "doors", "meta"} - set(archive.files))
+                if not missing:
+                    occ = archive["occupancy"]
+                    rooms = archive["rooms"]
+                    doors = archive["doors"]
+                    meta = json.loads(archive["meta"].tobytes().decode("utf-8"))
+        except (OSError, EOFError, KeyError, ValueError, UnicodeDecodeError) as exc:
             raise ValueError(f"{str(p)!r} is not a readable .npz World file: {exc}") from exc
+        if missing:
+            raise ValueError(f"{str(p)!r} lacks the array(s) {missing}")
         if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
             got = meta.get("format") if isinstance(meta, dict) else meta
             raise ValueError(f"{str(p)!r} is not a {FORMAT_NAME} file (format {got!r})")
@@ -707,7 +720,9 @@ def assemble_world(
         length = float(np.hypot(*d))
         if length == 0.0:
             continue
-        _rect_mask_into(cut, res, org, 0.5 * (seg[0] + seg[1]), d / length, 0.5 * length, max(depth, half + res))
+        _rect_mask_into(
+            cut, res, org, 0.5 * (seg[0] + seg[1]), d / length, 0.5 * length, max(depth, half + res)
+        )
     cut &= floor | wall
     wall &= ~cut
     occ = np.where(floor | cut, FREE, OCCUPIED).astype(np.int8)

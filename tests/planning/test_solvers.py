@@ -52,12 +52,13 @@ def test_solvers_match_exact_vi(problem, method, seed):
         assert (sol.values >= vstar - 1e-12).all()  # upper bound everywhere
 
 
-@given(grid_problems(max_side=9), st.booleans())
-def test_heuristic_admissible_and_consistent(problem, truncated):
+@given(grid_problems(max_side=9), st.booleans(), st.booleans())
+def test_heuristic_admissible_and_consistent(problem, truncated, slip_aware):
     free, reward, terminal, slip, gamma, start = problem
     P, r, t, vstar = _truth(free, reward, terminal, slip, gamma)
     mdp = GridMDP.from_grid(free, reward, terminal, slip)
-    h = admissible_heuristic(mdp, gamma, start if truncated else None, margin_steps=2.0)
+    h = admissible_heuristic(mdp, gamma, start if truncated else None, margin_steps=2.0,
+                             slip_aware=slip_aware)
     assert (h >= vstar - 1e-12).all()
     backup = q_values(P, r, t, gamma, h).max(axis=0)
     assert (h[~t] >= backup[~t] - 1e-12 * (1 + h[~t])).all()
@@ -77,6 +78,25 @@ def test_heuristic_is_exact_relaxation_without_slip():
     _P, _r, _t, vstar = _truth(free, reward, terminal, 0.0, 0.9)
     mdp = GridMDP.from_grid(free, reward, terminal, 0.0)
     np.testing.assert_allclose(admissible_heuristic(mdp, 0.9), vstar, atol=1e-12)
+    np.testing.assert_allclose(admissible_heuristic(mdp, 0.9, slip_aware=True), vstar,
+                               atol=1e-12)
+
+
+def test_slip_aware_heuristic_is_tighter():
+    # a 1-wide corridor: every slip is blocked and stays, which the slip-aware bound
+    # solves exactly (h = V*), while the relaxation assumes no slip (h = gamma ** (d - 1))
+    free = np.zeros((3, 30), bool)
+    free[1] = True
+    reward = np.zeros(free.shape)
+    reward[1, 29] = 1.0
+    *_, vstar = _truth(free, reward, reward > 0, 0.2, 0.9)
+    mdp = GridMDP.from_grid(free, reward, reward > 0)
+    loose = admissible_heuristic(mdp, 0.9)
+    tight = admissible_heuristic(mdp, 0.9, slip_aware=True)
+    np.testing.assert_allclose(tight, vstar, rtol=1e-12)
+    assert loose[0] > 1.5 * vstar[0]
+    sol = solve(mdp, (1, 0), heuristic="slip", rng=0, tol=1e-6)
+    assert sol.converged and abs(sol.values[0] - vstar[0]) <= 1e-6 * vstar[0]
 
 
 def test_hand_solved_three_by_three():

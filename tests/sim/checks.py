@@ -16,7 +16,7 @@ EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def disk(radius_cells: float) -> np.ndarray:
-    n = int(math.floor(radius_cells))
+    n = math.floor(radius_cells)
     yy, xx = np.mgrid[-n : n + 1, -n : n + 1]
     return (xx * xx + yy * yy) <= radius_cells * radius_cells
 
@@ -69,7 +69,9 @@ def check_objects(world, radius: float = ROBOT_RADIUS, see_within: float = 2.5) 
             if o.parent:
                 p = by_id[o.parent]
                 ok = ok or (p.obstacle and in_rect(p, o.xy, res))
-            assert ok, f"{world.name}: object {o.id} {o.cls} at {o.xy} lies on an occupied cell not its footprint"
+            assert ok, (
+                f"{world.name}: object {o.id} {o.cls} at {o.xy} lies on an occupied cell not its footprint"
+            )
         r, c = world.occupancy.world_to_cell(o.xy)[0]
         assert dist[r, c] <= see_within, (
             f"{world.name}: object {o.id} {o.cls} is {dist[r, c]:.2f} m from reachable space"
@@ -151,6 +153,8 @@ def check_walls_block(
             rc = cells_along(world, x - reach * n, x + reach * n)
             inside = world.occupancy.cell_inside(rc)
             vals = world.occupancy.data[rc[inside, 0], rc[inside, 1]]
-            assert np.any(vals == 1), f"{world.name}: crossing the wall {p.tolist()}-{q.tolist()} at {x} is free"
+            assert np.any(vals == 1), (
+                f"{world.name}: crossing the wall {p.tolist()}-{q.tolist()} at {x} is free"
+            )
             tested += 1
     return tested

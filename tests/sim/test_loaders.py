@@ -3,6 +3,7 @@ pass, objects lie where they may, every room is reachable, rooms carry their typ
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -121,17 +122,31 @@ def value_at_xy(world, xy):
 
 
 def test_procthor_handedness(shared_data):
-    """The top view is not mirrored: a room's polygon, taken in (x, z) order, is where the label is."""
-    path = shared_data / "procthor" / "houses" / "zg_houses20_0.json"
-    house = json.loads(path.read_text())
-    world = load_procthor(path)
-    for k, room in enumerate(house["rooms"]):
-        pts = np.array([[v["x"], v["z"]] for v in room["floorPolygon"]])
-        centre = pts.mean(axis=0)
-        r, c = world.occupancy.world_to_cell(centre)[0]
-        # Convex here (rectangles and L-shapes whose vertex mean lies inside): check labels.
-        if world.rooms[r, c]:
-            assert world.rooms[r, c] == k + 1
+    """The top view is not mirrored: points inside a room's (x, z) polygon carry its label."""
+    from skimage.measure import points_in_poly
+
+    checked = 0
+    for name in ("zg_houses20_0.json", "zg_houses20_6.json", "mq_hallway_1.json"):
+        path = shared_data / "procthor" / "houses" / name
+        house = json.loads(path.read_text())
+        world = load_procthor(path)
+        for k, room in enumerate(house["rooms"]):
+            poly = np.array([[v["x"], v["z"]] for v in room["floorPolygon"]])
+            xs = np.arange(poly[:, 0].min(), poly[:, 0].max(), 0.37)
+            ys = np.arange(poly[:, 1].min(), poly[:, 1].max(), 0.41)
+            pts = np.array([(x, y) for x in xs for y in ys])
+            inside = points_in_poly(pts, poly)
+            # Away from the edges (walls) by 0.2 m: test the four offset points too.
+            for d in ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2)):
+                inside &= points_in_poly(pts + d, poly)
+            rc = world.occupancy.world_to_cell(pts[inside])
+            labels = world.rooms[rc[:, 0], rc[:, 1]]
+            occupied = world.occupancy.data[rc[:, 0], rc[:, 1]] == 1
+            # Furniture keeps its room's label; only footprints may be occupied here.
+            assert np.all(labels == k + 1), (name, k, np.unique(labels))
+            assert not np.any(occupied & (world.footprint_labels()[rc[:, 0], rc[:, 1]] == 0))
+            checked += int(inside.sum())
+    assert checked > 300
 
 
 def test_procthor_bad_input(tmp_path):
@@ -184,10 +199,10 @@ def test_r2v_all_plans(r2v_records):
             assert t == room_type(rec["rooms"][k - 1]["type"])
             assert full.room_types[k] == t
         kept.append((world.rooms > 0).sum() / max((full.rooms > 0).sum(), 1))
-        s = rec["meters_per_px_estimate"]
+        s_px = rec["meters_per_px_estimate"]
         walls = np.array(rec["walls"], float).reshape(-1, 2, 2)
         px_min, py_max = walls[..., 0].min(), walls[..., 1].max()
-        to_w = lambda a: np.stack([(a[..., 0] - px_min) * s, (py_max - a[..., 1]) * s], axis=-1)  # noqa: E731
+        to_w = functools.partial(_to_world, px_min=px_min, py_max=py_max, s=s_px)
         doors_all = to_w(np.array(rec["doors_segments"], float).reshape(-1, 2, 2))
         # Walls block (the loader cuts doors through wall faces up to 0.3 m beside them).
         assert check_walls_block(full, to_w(walls), doors_all, spacing=0.5, door_clearance=0.45) > 0
@@ -208,6 +223,10 @@ def test_r2v_all_plans(r2v_records):
     assert slowest < 1.0
     # ... and most doors join two different labelled rooms.
     assert doors_seen > 500 and doors_joining / doors_seen > 0.8
+
+
+def _to_world(a, px_min, py_max, s):
+    return np.stack([(a[..., 0] - px_min) * s, (py_max - a[..., 1]) * s], axis=-1)
 
 
 def test_r2v_walls_and_door_known_answer():
@@ -254,3 +273,192 @@ def test_r2v_bad_records():
         load_r2v({"walls": [[0, 0, 1, 0]], "rooms": [{"polygon": [[0, 0]]}], "meters_per_px_estimate": 0.02})
     with pytest.raises(ValueError, match="meters_per_px"):
         load_r2v({"walls": [[0, 0, 1, 0]], "rooms": []}, meters_per_px=-1.0)
+
+
+# -- scenario files ------------------------------------------------------------------------
+
+
+def test_scenario_round_trip_generated(tmp_path):
+    from semsearch.sim import Episode, load_scenario, save_scenario
+
+    w = generate_house_with_episodes()
+    save_scenario(w, tmp_path / "flat.json")
+    v = World.from_scenario(tmp_path / "flat.json")
+    assert_same_world(v, w)
+    # And again: a loaded scenario saves to the same content.
+    save_scenario(v, tmp_path / "again.json")
+    assert_same_world(load_scenario(tmp_path / "again.json"), w)
+    assert isinstance(v.episodes[0], Episode)
+
+
+def test_scenario_round_trip_procthor(shared_data, tmp_path):
+    from semsearch.sim import load_scenario, save_scenario
+
+    w = load_procthor(shared_data / "procthor" / "houses" / "zg_houses20_3.json")
+    save_scenario(w, tmp_path / "house.json")
+    assert_same_world(load_scenario(tmp_path / "house.json"), w)
+
+
+def generate_house_with_episodes():
+    from semsearch.sim import Episode, generate_house
+
+    w = generate_house(4)
+    eps = (
+        Episode(start=w.sample_start(1), target="Television"),
+        Episode(start=w.sample_start(2), target="Toilet"),
+    )
+    return World(
+        occupancy=w.occupancy,
+        rooms=w.rooms,
+        room_types=w.room_types,
+        objects=w.objects,
+        doors=w.doors,
+        name="flat",
+        episodes=eps,
+    )
+
+
+def assert_same_world(v, w):
+    np.testing.assert_array_equal(v.occupancy.data, w.occupancy.data)
+    np.testing.assert_allclose(v.occupancy.origin, w.occupancy.origin)
+    assert v.occupancy.resolution == w.occupancy.resolution
+    np.testing.assert_array_equal(v.rooms, w.rooms)
+    np.testing.assert_allclose(v.doors, w.doors)
+    assert v.room_types == w.room_types
+    assert v.objects == w.objects
+    assert v.episodes == w.episodes
+    assert v.name == w.name
+
+
+def hand_scenario(folder):
+    """A 4 x 3 m room drawn as an image (white free, black border), typed by a polygon."""
+    from PIL import Image
+
+    img = np.full((60, 80), 255, np.uint8)
+    img[:2, :] = img[-2:, :] = 0
+    img[:, :2] = img[:, -2:] = 0
+    (folder / "maps").mkdir()
+    Image.fromarray(img).save(folder / "maps" / "room.png")
+    return {
+        "format": "semsearch.scenario",
+        "version": 1,
+        "name": "hand",
+        "map": {"image": "maps/room.png", "resolution": 0.05, "origin": [1.0, 2.0, 0.0]},
+        "rooms": {"polygons": [{"type": "Kitchen", "polygon": [[1, 2], [5, 2], [5, 5], [1, 5]]}]},
+        "objects": [
+            {"class": "Fridge", "x": 1.5, "y": 2.5, "size": [0.6, 0.6], "obstacle": True},
+            {"class": "Apple", "x": 3.0, "y": 3.5},
+        ],
+        "doors": [],
+        "episodes": [{"start": [3.0, 3.0, 0.0], "target": "Apple"}],
+    }
+
+
+def write(folder, doc, name="s.json"):
+    path = folder / name
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_scenario_hand_written(tmp_path):
+    from semsearch.sim import load_scenario
+
+    w = load_scenario(write(tmp_path, hand_scenario(tmp_path)))
+    assert w.name == "hand" and w.occupancy.shape == (60, 80) and w.occupancy.origin == (1.0, 2.0, 0.0)
+    assert w.room_types == {1: "Kitchen"}
+    fridge, apple = w.objects
+    assert (fridge.id, apple.id) == (1, 2) and fridge.obstacle and fridge.room_id == 1 == apple.room_id
+    np.testing.assert_allclose(apple.size, [0.3, 0.3])
+    # The fridge's footprint is now occupied; the apple's cell is free.
+    assert value_at_xy(w, fridge.xy) == 1 and value_at_xy(w, apple.xy) == 0
+    assert w.episodes[0].target == "Apple"
+    np.testing.assert_allclose(w.episodes[0].start, [3.0, 3.0, 0.0])
+    # The map: the image's top row is the grid's last row.
+    assert np.all(w.occupancy.data[:2] == 1) and w.occupancy.data[30, 40] == 0
+
+
+def _mutations():
+    def drop(key):
+        return lambda d: {k: v for k, v in d.items() if k != key}
+
+    def set_(path, value):
+        def f(d):
+            d = json.loads(json.dumps(d))
+            node = d
+            for p in path[:-1]:
+                node = node[p]
+            node[path[-1]] = value
+            return d
+
+        return f
+
+    return [
+        ("lacks the field 'map'", drop("map")),
+        (r"unknown field\(s\) \['maps'\]", lambda d: {**d, "maps": 1}),
+        ("'format' must be 'semsearch.scenario', got 'x'", set_(["format"], "x")),
+        ("'version' must be 1, got 2", set_(["version"], 2)),
+        ("map' must have 'yaml' or 'image'", set_(["map"], {"png": "a"})),
+        ("map.image names a missing file", set_(["map", "image"], "nope.png")),
+        ("map.resolution must be > 0", set_(["map", "resolution"], 0)),
+        ("map.resolution must be a finite number, got 'a'", set_(["map", "resolution"], "a")),
+        (r"map.origin must be a list of 3 numbers", set_(["map", "origin"], [0, 0])),
+        ("map.yaml names a missing file", set_(["map"], {"yaml": "none.yaml"})),
+        (r"rooms.polygons\[0\] needs a 'type'", set_(["rooms", "polygons", 0, "type"], "")),
+        (r"rooms.polygons\[0\].polygon must list >= 3", set_(["rooms", "polygons", 0, "polygon"], [[0, 0]])),
+        ("'rooms' must have 'image' or 'polygons'", set_(["rooms"], {"labels": 1})),
+        (r"objects\[1\].x must be a finite number, got 'a'", set_(["objects", 1, "x"], "a")),
+        (r"objects\[1\] lacks 'class'", set_(["objects", 1], {"x": 1, "y": 2})),
+        (r"objects\[1\] has unknown key\(s\) \['colour'\]", set_(["objects", 1, "colour"], "red")),
+        (r"objects\[1\].size must be >= 0", set_(["objects", 1, "size"], [-1, 1])),
+        (r"objects\[1\].room must be 0 or a room id", set_(["objects", 1, "room"], 7)),
+        (r"objects\[1\] \(x, y\) = \(100.0, 3.5\) lies off the map", set_(["objects", 1, "x"], 100.0)),
+        (r"objects\[0\].obstacle must be true or false, got 1", set_(["objects", 0, "obstacle"], 1)),
+        (r"doors\[0\] must be a list of 4 numbers", set_(["doors"], [[1, 2, 3]])),
+        (
+            r"episodes\[0\].start \[1.0, 2.0, 0.0\] must lie on a free cell",
+            set_(["episodes", 0, "start"], [1.0, 2.0, 0.0]),
+        ),
+        (
+            r"episodes\[0\] must be an object with 'start' and 'target'",
+            set_(["episodes", 0], {"start": [3, 3, 0]}),
+        ),
+        (r"episodes\[0\].target must be a class name", set_(["episodes", 0, "target"], 5)),
+        ("'objects' must be a list", set_(["objects"], {"a": 1})),
+    ]
+
+
+@pytest.mark.parametrize("message, mutate", _mutations(), ids=[m[0][:40] for m in _mutations()])
+def test_scenario_schema_errors(tmp_path, message, mutate):
+    from semsearch.sim import load_scenario
+
+    doc = mutate(hand_scenario(tmp_path))
+    with pytest.raises(ValueError, match=message):
+        load_scenario(write(tmp_path, doc))
+
+
+def test_scenario_label_image_errors(tmp_path):
+    from PIL import Image
+
+    from semsearch.sim import load_scenario
+
+    doc = hand_scenario(tmp_path)
+    Image.fromarray(np.ones((10, 10), np.uint8)).save(tmp_path / "small.png")
+    doc["rooms"] = {"image": "small.png", "types": {"1": "Kitchen"}}
+    with pytest.raises(ValueError, match=r"rooms.image must have the map's size \(80, 60\)"):
+        load_scenario(write(tmp_path, doc))
+    labels = np.zeros((60, 80), np.uint8)
+    labels[10:50, 10:40] = 1
+    labels[10:50, 40:70] = 2
+    Image.fromarray(labels).save(tmp_path / "labels.png")
+    doc["rooms"] = {"image": "labels.png", "types": {"1": "Kitchen"}}
+    with pytest.raises(ValueError, match=r"rooms.types lacks the room id\(s\) \[2\]"):
+        load_scenario(write(tmp_path, doc))
+    doc["rooms"]["types"]["2"] = "Bathroom"
+    w = load_scenario(write(tmp_path, doc))
+    # Top row first in the image: image row 10 is grid row 49.
+    assert w.rooms[49, 15] == 1 and w.rooms[49, 45] == 2 and w.rooms[50, 15] == 0
+    with pytest.raises(ValueError, match="path not found"):
+        load_scenario(tmp_path / "missing.json")
+    (tmp_path / "bad.json").write_text("[1, 2")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_scenario(tmp_path / "bad.json")

@@ -151,6 +151,27 @@ def test_line_of_sight_on_real_maps(shared_data, name):
         assert 0.05 < fast.mean() < 0.95  # both outcomes occur
 
 
+@given(grid=occupancy_grids(max_side=25), data=st.data())
+def test_line_of_sight_hypothesis(grid, data):
+    h, w = grid.shape
+    res = grid.resolution
+    ox, oy, yaw = grid.origin
+    c, s = math.cos(yaw), math.sin(yaw)
+
+    def point():
+        u = data.draw(st.floats(-1.0, w + 1.0)) * res
+        v = data.draw(st.floats(-1.0, h + 1.0)) * res
+        return np.array([ox + c * u - s * v, oy + s * u + c * v])
+
+    a, b = point(), point()
+    for block_unknown in (False, True):
+        fast = line_of_sight(grid, a, b, block_unknown=block_unknown)
+        if fast:  # a clear segment has no blocking sample anywhere along it
+            assert brute_los(grid, a, b, block_unknown, res / 50)
+    # the segment to itself: clear exactly when its own cell does not block
+    assert line_of_sight(grid, a, a, block_unknown=True) == (not blocked_at(grid, a[None], True)[0])
+
+
 def test_line_of_sight_walls_and_see_through():
     data = np.zeros((20, 20), np.int8)
     data[:, 10] = 1  # a wall

@@ -29,7 +29,7 @@ def test_scan_matches_ray_casting_plus_noise():
     cfg = RangeSensorConfig(n_beams=90, max_range=4.0, range_noise_std=0.01)
     pose = np.array([1.5, 1.5, 0.3])
     a1, r1 = scan(world.occupancy, pose, cfg, rng=np.random.default_rng(5))
-    a2, r2 = scan(world.occupancy, pose, cfg, rng=np.random.default_rng(5))
+    _, r2 = scan(world.occupancy, pose, cfg, rng=np.random.default_rng(5))
     np.testing.assert_array_equal(r1, r2)
     truth = cast_rays(world.occupancy, pose[:2], a1 + pose[2], 4.0)
     hit = truth < 4.0
@@ -151,14 +151,16 @@ def test_default_concentration_confirms_within_tens_of_frames():
     model = DirichletDetectorModel.symmetric(n_classes, DEFAULT_TRUE_CLASS_ALPHA)
     rng = np.random.default_rng(11)
     frames = []
-    for trial in range(150):
+    for _ in range(150):
         true = int(rng.integers(n_classes))
         post = np.full(n_classes, 1.0 / n_classes)
+        n_frames = 1000
         for k in range(1, 101):
             post = model.update(post, model.sample(true, rng=rng))
             if post[true] > 0.99:
+                n_frames = k
                 break
-        frames.append(k if post[true] > 0.99 else 1000)
+        frames.append(n_frames)
     frames = np.array(frames)
     assert np.median(frames) <= 30 and np.mean(frames <= 50) >= 0.95
     # the authors' 1.1 would not do it within 100 frames
@@ -167,3 +169,25 @@ def test_default_concentration_confirms_within_tens_of_frames():
     for _ in range(100):
         post = weak.update(post, weak.sample(0, rng=rng))
     assert post[0] < 0.99
+
+
+def test_detector_on_a_procthor_house(shared_data):
+    """On a real house: every detection passes the brute-force line-of-sight check."""
+    from semsearch.sim import World
+
+    world = World.from_procthor(shared_data / "procthor" / "houses" / "zg_houses20_0.json", 0.05)
+    classes = sorted({o.cls for o in world.objects})
+    det = ObjectDetector(world, classes)
+    by_id = {o.id: o for o in world.objects}
+    rng = np.random.default_rng(4)
+    n_det = agree = total = 0
+    for _ in range(300):
+        pose = world.sample_start(rng)
+        seen = det.visible(pose)
+        for k, oid in enumerate(det.object_ids):
+            o = by_id[int(oid)]
+            want = brute_visible(world, pose, o, by_id.get(o.parent), math.pi / 2, 0.1, 5.0)
+            agree += want == seen[k]
+            total += 1
+        n_det += int(seen.sum())
+    assert n_det > 100 and agree / total >= 0.99

@@ -31,7 +31,7 @@ def commands(n, seed=0):
 def run(sim, cmds, seed):
     out = [sim.reset(seed=seed)]
     for c in cmds:
-        obs, info = sim.step(c)
+        obs, _ = sim.step(c)
         out.append(obs)
     return out
 
@@ -78,7 +78,7 @@ def declare(xy, cls="Television"):
         ([4.2, 1.5, 0.0], declare([5.5, 1.6]), True, ""),
         ([4.2, 1.5, 0.0], declare([4.0, 1.6]), False, "within 1.0 m"),  # 1.6 m off
         ([4.2, 1.5, 0.0], declare([5.6, 1.5], "Toilet"), False, "not the target"),
-        ([1.0, 2.5, 0.0], declare([5.6, 1.5]), False, "visibility region"),  # behind the wall
+        ([2.0, 2.6, 0.0], declare([5.6, 1.5]), False, "visibility region"),  # behind the wall
         ([4.2, 1.5, 0.0], Command(v=0.0, omega=0.0, status="FAILED"), False, "without a declaration"),
     ],
 )
@@ -87,11 +87,14 @@ def test_success_rule(start, cmd, success, reason):
                     slam=SlamConfig(perfect=True))
     sim.reset()
     sim.step(Command(v=0.0, omega=0.1))
-    obs, info = sim.step(cmd)
+    _, info = sim.step(cmd)
     assert info["terminated"] and not info["truncated"]
     out = sim.result()
     assert out.success is success and reason in out.reason
-    assert out.spl == (out.shortest_path_length / max(out.path_length, out.shortest_path_length) if success else 0.0)
+    p, l_i = out.path_length, out.shortest_path_length
+    assert (l_i == 0.0) == (start[0] > 3.0)  # starting in view of the TV, or behind the wall
+    assert p == 0.0  # declaring does not move the robot, nor does turning in place
+    assert out.spl == (1.0 if success else 0.0)  # l = p = 0: the SPL term is S
     with pytest.raises(RuntimeError, match="ended"):
         sim.step(Command(v=0.0, omega=0.0))
 
@@ -101,7 +104,7 @@ def test_truncation_collisions_and_outcome():
     sim.reset()
     n = 0
     while True:
-        obs, info = sim.step(Command(v=0.2, omega=0.0))  # into the wall
+        _, info = sim.step(Command(v=0.2, omega=0.0))  # into the wall
         n += 1
         if info["truncated"]:
             break
@@ -110,7 +113,7 @@ def test_truncation_collisions_and_outcome():
     assert not out.success and out.truncated and out.sim_time == pytest.approx(3.0)
     assert out.collisions == info["collisions"] > 0
     assert out.path_length < 0.3 and out.steps == 30
-    assert math.isfinite(out.shortest_path_length) and out.shortest_path_length > 2.0
+    assert 0.0 < out.shortest_path_length < 1.0  # a few steps to see the TV through the door
     assert out.to_dict()["collisions"] == out.collisions
 
 
@@ -164,14 +167,16 @@ def test_shortest_path_against_networkx_on_small_worlds():
         assert got == pytest.approx(want, abs=1e-9) or (math.isinf(got) and math.isinf(want))
     # and the simulator's l_i on the two-room world at 0.1 m
     world = two_room_world(0.1)
-    sim = Simulator(world, [1.0, 2.5, 0.0], 0, target="Television", classes=CLASSES)
+    sim = Simulator(world, [0.4, 1.2, 0.0], 0, target="Television", classes=CLASSES)
     sim.reset()
     trav = traversable_mask(world.occupancy, 0.18)
     region = visibility_region(world, world.objects_of_class("Television")[0])
-    start = tuple(world.occupancy.world_to_cell([1.0, 2.5])[0])
-    assert sim.result().shortest_path_length == pytest.approx(brute_geodesic(trav, start, region, 0.1))
-    # through the door: at least the straight line to the nearest region cell
-    assert 2.0 < sim.result().shortest_path_length < 6.0
+    start = tuple(world.occupancy.world_to_cell([0.4, 1.2])[0])
+    l_i = sim.result().shortest_path_length
+    assert l_i == pytest.approx(brute_geodesic(trav, start, region, 0.1))
+    # at least the straight line to the nearest reachable region cell
+    goal = world.occupancy.cell_to_world(np.argwhere(region & trav))
+    assert l_i >= np.min(np.hypot(*(goal - world.occupancy.cell_to_world([start])).T)) - 1e-9 > 0
 
 
 def test_visibility_region_matches_the_detector_rule():
@@ -191,3 +196,26 @@ def test_visibility_region_matches_the_detector_rule():
     assert in_visibility_region(world, tv, [[5.8, 1.5]])[0]
     # the bed hides the TV from just behind the bed
     assert not in_visibility_region(world, tv, [[3.6, 0.4]])[0]
+
+
+def test_detections_follow_the_mapping_conventions():
+    """The agent's object filter, fed the simulator's observations, finds the true TV."""
+    from semsearch.mapping.objects import init_object_position, update_object_position
+
+    world = two_room_world()
+    tv = world.objects_of_class("Television")[0]
+    sim = Simulator(world, [4.0, 1.2, 0.3], 2, target="Television", classes=CLASSES)
+    obs = sim.reset()
+    mean = cov = None
+    for _ in range(60):
+        k = [i for i, oid in enumerate(sim.last_detected_ids) if oid == tv.id]
+        if k:
+            d = obs.detections[k[0]]
+            if mean is None:
+                mean, cov = init_object_position(obs.pose_mean, obs.pose_cov, d.z, d.meas_cov)
+            else:
+                mean, cov = update_object_position(mean, cov, obs.pose_mean, obs.pose_cov, d.z, d.meas_cov)
+        obs, _ = sim.step(Command(v=0.0, omega=0.05))
+    assert mean is not None
+    err = mean - tv.xy
+    assert np.hypot(*err) < 0.1 and err @ np.linalg.solve(cov, err) < 13.8  # chi2(2) 99.9 %

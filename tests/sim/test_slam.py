@@ -49,7 +49,7 @@ def test_reported_covariance_is_consistent_nees():
     per_step = nees.mean(axis=0)
     inside = np.mean((per_step > lo) & (per_step < hi))
     assert inside >= 0.85, (inside, per_step.min(), per_step.max())
-    assert 2.85 < nees.mean() < 3.15
+    assert 2.7 < nees.mean() < 3.3  # about three standard errors (runs are correlated in time)
     # independent draws at one instant per run: a sharp two-sided test
     last = nees[:, -1]
     assert 0.001 < stats.chi2.cdf(last.sum(), 3 * n_runs) < 0.999

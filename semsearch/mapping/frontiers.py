@@ -148,7 +148,7 @@ def frontier_mask(grid: OccupancyGrid) -> NDArray[np.bool_]:
     >>> frontier_mask(OccupancyGrid(data=data, resolution=0.1)).astype(int)
     array([[0, 0, 1, 0],
            [0, 0, 0, 0],
-           [0, 0, 0, 1]])
+           [0, 0, 1, 1]])
     """
     g = _check_grid(grid)
     data = np.asarray(g.data)

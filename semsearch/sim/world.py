@@ -25,11 +25,13 @@ Decisions, written once (the loaders in :mod:`semsearch.sim.procthor`,
   whose centre falls in it, at least the centre cell) marked occupied, so they block the
   robot and the range sensor. Objects standing on others (``parent`` != 0) and objects on
   walls are not obstacles. An object's ``xy`` lies on a free cell, on its own footprint, or on
-  the footprint of the object it stands on; the loaders move any other object (a painting
-  whose centre falls in the wall band) to the nearest free cell of its room, a few
-  centimetres. A sensor's line of sight to an obstacle object (or to an object on
-  one) should therefore stop at the first cell of :meth:`World.footprint_labels` that belongs
-  to it or to its parent, not require free cells up to ``xy``.
+  the footprint of its ``parent``: the object it stands on, or the furniture it hangs above
+  (a painting over a sofa becomes the sofa's child). The loaders move an object whose
+  centre falls in a wall band (paintings, wall-mounted televisions) to the nearest free or
+  furniture cell of its room, a few centimetres. A sensor's line of sight to an obstacle
+  object (or to an object on one) should therefore stop at the first cell of
+  :meth:`World.footprint_labels` that belongs to it or to its parent, not require free
+  cells up to ``xy``.
 
 Examples
 --------
@@ -130,7 +132,8 @@ class WorldObject:
     obstacle : bool
         Whether its footprint is occupied in the world's occupancy (floor furniture).
     parent : int
-        Id of the floor object it stands on, directly or through others (0 if none).
+        Id of the floor object it stands on, directly or through others, or hangs above (a
+        painting over a sofa); 0 if none.
 
     Examples
     --------
@@ -755,10 +758,12 @@ def assemble_world(
         for i, r in enumerate(raw)
     ]
     data = occ
+    covered = np.zeros(shape, dtype=np.int32)  # id of the obstacle whose footprint covers a cell
     for o in prelim:
         if o.obstacle:
             rr, cc = footprint_cells(grid, o)
             data[rr, cc] = OCCUPIED
+            covered[rr, cc] = o.id
     grid = OccupancyGrid(data=data, resolution=res, origin=(org[0], org[1], 0.0))
 
     # Rooms of the objects: the loader's room, else the label under it, else the nearest.
@@ -780,24 +785,32 @@ def assemble_world(
         if o.parent:
             room_of[i] = room_of[o.parent - 1]
 
+    # Where objects may lie: free cells, and furniture footprints (an object on or above it).
     free = data == FREE
+    standable = free | (covered > 0)
     per_room_index: dict[int, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
     final: list[WorldObject] = []
     for i, o in enumerate(prelim):
         r, c = int(rc_all[i, 0]), int(rc_all[i, 1])
         xy = o.xy
+        parent = o.parent
         if not free[r, c] and not _on_footprint(o, prelim, grid, xy):
-            target = int(room_of[i])
-            if target not in per_room_index:
-                allowed = (
-                    free & (labels == target) if target > 0 and (free & (labels == target)).any() else free
-                )
-                _, idx = ndi.distance_transform_edt(~allowed, return_indices=True)
-                per_room_index[target] = (idx[0], idx[1])
-            ir, ic = per_room_index[target]
-            new_rc = np.array([[ir[r, c], ic[r, c]]], dtype=np.intp)
-            xy = grid.cell_to_world(new_rc)[0]
-        final.append(replace(o, xy=xy, room_id=int(room_of[i])))
+            if not covered[r, c]:
+                # In a wall band (a painting): to the nearest free or furniture cell of its room.
+                target = int(room_of[i])
+                if target not in per_room_index:
+                    mine = standable & (labels == target)
+                    allowed = mine if target > 0 and mine.any() else standable
+                    _, idx = ndi.distance_transform_edt(~allowed, return_indices=True)
+                    per_room_index[target] = (idx[0], idx[1])
+                ir, ic = per_room_index[target]
+                r, c = int(ir[r, c]), int(ic[r, c])
+                xy = grid.cell_to_world(np.array([[r, c]], dtype=np.intp))[0]
+            if not free[r, c] and covered[r, c] and not o.obstacle:
+                # On or above another object's footprint (a painting over a sofa): it is seen
+                # where that object is seen, so that object becomes its parent.
+                parent = int(covered[r, c])
+        final.append(replace(o, xy=xy, room_id=int(room_of[i]), parent=parent))
     types = {int(k): v for k, v in room_types.items() if (labels == int(k)).any()}
     present = set(np.unique(labels).tolist()) - {0}
     for k in present:

@@ -1,0 +1,199 @@
+"""Visibility regions: the free cells from which a point (an object) can be seen.
+
+Qian, Fu, Xiao, Section "Object Uncertainty Reduction" and METHOD.md section 6: the
+visibility region V of a point p is the set of free cells q with
+``d_min <= |q - p| <= d_max`` (distances between cell centres and p [m]) whose segment to p
+crosses no occupied cell and, by default (conservatively), no unknown cell. The paper
+computes it by casting uniform rays from p; so does :func:`visibility_region`, on the
+exact-traversal kernel of :func:`semsearch.mapping.raycast.cast_rays` (the one the
+simulator's range sensor uses).
+
+How rays become cells
+---------------------
+``n`` rays leave p at the world angles ``(k + 1/2) 2 pi / n``, k = 0..n-1; each ray k
+has a range r_k, the distance to the first blocking cell it enters. A candidate cell q
+(free, centre in the annulus) at distance d and bearing theta is visible iff
+``d <= r_k`` for the ray k nearest to theta (for a cell exactly half-way between two
+rays: both rays). Ray k passes within ``d pi / n`` of q's centre, so with
+``n >= 2 pi d_max / res`` it crosses every cell out to ``d_max`` ("enough rays that every
+cell at d_max is reached"); the default uses ``oversample = 4`` times that (and a
+multiple of 8, so that the ray fan maps onto itself under rotations by 90 degrees and
+mirror images), so ray k misses the exact segment p-q by at most res/8 at d_max. The
+region then differs from the exact per-cell line-of-sight test only on cells whose
+segment grazes the corner of a blocking cell (``tests/mapping/test_visibility.py``
+measures the agreement on the ipa maps).
+
+The cell containing p never blocks (an object's own cell is often occupied: it stands
+on furniture or against a wall), nor does any cell whose centre lies within
+``see_through_radius`` of p (the object's footprint).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from semsearch._validation import _short, as_float_array, check_finite_scalar, check_positive
+from semsearch.mapping.grid import FREE, OccupancyGrid
+from semsearch.mapping.raycast import cast_rays
+
+__all__ = ["DEFAULT_OVERSAMPLE", "default_n_rays", "visibility_region"]
+
+#: Rays per cell of arc at d_max: ray spacing at d_max is res / DEFAULT_OVERSAMPLE.
+DEFAULT_OVERSAMPLE = 4.0
+
+_TIE = 1e-9  # fraction of a ray step within which a cell counts as half-way between two rays
+
+
+def default_n_rays(d_max: float, resolution: float, oversample: float = DEFAULT_OVERSAMPLE) -> int:
+    """Number of uniform rays that reach every cell out to ``d_max``.
+
+    ``ceil(oversample * 2 pi d_max / resolution)`` rounded up to a multiple of 8, at
+    least 8.
+
+    Examples
+    --------
+    >>> default_n_rays(5.0, 0.05)
+    2520
+    >>> default_n_rays(0.01, 0.05)
+    8
+    """
+    d = check_positive("d_max", d_max, "m")
+    res = check_positive("resolution", resolution, "m")
+    f = check_positive("oversample", oversample)
+    n = math.ceil(f * 2.0 * math.pi * d / res)
+    return max(8, 8 * math.ceil(n / 8))
+
+
+def visibility_region(
+    grid: OccupancyGrid,
+    point_xy: ArrayLike,
+    d_min: float,
+    d_max: float,
+    *,
+    block_unknown: bool = True,
+    see_through_radius: float = 0.0,
+    n_rays: int | None = None,
+) -> NDArray[np.bool_]:
+    """The cells from which ``point_xy`` is visible within the sensing range.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The map G_t (-1 unknown, 0 free, 1 occupied).
+    point_xy : (2,) array_like
+        The point p (the object's mean), world frame [m]; it may lie off the grid.
+    d_min, d_max : float
+        Sensing range [m], ``0 <= d_min <= d_max``, ``d_max > 0``; compared with the
+        distance from p to each cell's centre.
+    block_unknown : bool
+        If True (default), unknown cells and the grid's edge block the line of sight
+        too, as METHOD.md asks ("conservatively"); if False only occupied cells do.
+    see_through_radius : float
+        Blocking cells whose centre is within this distance of p do not block [m],
+        >= 0; the cell containing p never blocks.
+    n_rays : int, optional
+        Number of rays, >= 8; default :func:`default_n_rays` ``(d_max, resolution)``.
+
+    Returns
+    -------
+    (H, W) ndarray of bool
+        True on the visible free cells in the annulus.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a non-grid, a bad point, range or ray count.
+
+    Notes
+    -----
+    Qian, Fu, Xiao, Section "Object Uncertainty Reduction" (uniform ray casting); the
+    module docstring says how rays are turned into cells. Cost: ``n_rays`` exact grid
+    walks of at most ``d_max / res`` cells each, plus O((d_max / res)^2) for the
+    candidate cells, independent of the grid's size (besides one copy of the grid when
+    a cell near p has to be cleared).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semsearch.mapping import OccupancyGrid
+    >>> data = np.zeros((5, 9), np.int8); data[:, 6] = 1        # a wall at column 6
+    >>> g = OccupancyGrid(data=data, resolution=1.0)
+    >>> visibility_region(g, [3.5, 2.5], 1.0, 3.0).astype(int)
+    array([[0, 1, 1, 1, 1, 1, 0, 0, 0],
+           [0, 1, 1, 1, 1, 1, 0, 0, 0],
+           [1, 1, 1, 0, 1, 1, 0, 0, 0],
+           [0, 1, 1, 1, 1, 1, 0, 0, 0],
+           [0, 1, 1, 1, 1, 1, 0, 0, 0]])
+    """
+    if not isinstance(grid, OccupancyGrid):
+        raise TypeError(f"grid must be an OccupancyGrid, got {_short(grid)} ({type(grid).__name__})")
+    p = as_float_array("point_xy", point_xy, (2,))
+    lo = check_finite_scalar("d_min", d_min)
+    hi = check_positive("d_max", d_max, "m")
+    if lo < 0.0 or lo > hi:
+        raise ValueError(f"d_min must lie in [0, d_max = {hi!r}] [m], got {d_min!r}")
+    clear_r = check_finite_scalar("see_through_radius", see_through_radius)
+    if clear_r < 0.0:
+        raise ValueError(f"see_through_radius must be >= 0 [m], got {see_through_radius!r}")
+    res = grid.resolution
+    if n_rays is None:
+        n = default_n_rays(hi, res)
+    else:
+        if isinstance(n_rays, bool) or not isinstance(n_rays, (int, np.integer)) or n_rays < 8:
+            raise ValueError(f"n_rays must be an int >= 8, got {n_rays!r}")
+        n = int(n_rays)
+
+    h, w = grid.shape
+    out = np.zeros((h, w), dtype=bool)
+    # Candidate window: every cell whose centre can lie within d_max of p.
+    prc = grid.world_to_cell(p)[0]
+    reach = int(math.ceil(max(hi, clear_r) / res)) + 1
+    r0, r1 = max(int(prc[0]) - reach, 0), min(int(prc[0]) + reach + 1, h)
+    c0, c1 = max(int(prc[1]) - reach, 0), min(int(prc[1]) + reach + 1, w)
+    if r0 >= r1 or c0 >= c1:
+        return out
+    rr, cc = np.mgrid[r0:r1, c0:c1]
+    rc = np.column_stack((rr.ravel(), cc.ravel()))
+    offset = grid.cell_to_world(rc) - p
+    dist = np.hypot(offset[:, 0], offset[:, 1])
+
+    data = np.asarray(grid.data)
+    # Cells that must not block: p's own cell and the see-through disc.
+    clear = dist <= clear_r
+    if grid.cell_inside(prc[None, :])[0]:
+        clear |= (rc[:, 0] == prc[0]) & (rc[:, 1] == prc[1])
+    clear &= data[rc[:, 0], rc[:, 1]] != FREE
+    if np.any(clear):
+        cleared = data.copy()
+        cleared[rc[clear, 0], rc[clear, 1]] = FREE
+        cast_grid = grid.with_data(cleared)
+    else:
+        cast_grid = grid
+
+    cand = (dist >= lo) & (dist <= hi) & (data[rc[:, 0], rc[:, 1]] == FREE)
+    if not np.any(cand):
+        return out
+    step = 2.0 * math.pi / n
+    angles = (np.arange(n) + 0.5) * step
+    ranges = cast_rays(cast_grid, p, angles, hi + res, stop_at_unknown=bool(block_unknown))
+
+    d = dist[cand]
+    theta = np.arctan2(offset[cand, 1], offset[cand, 0])
+    f = np.mod(theta / step - 0.5, n)  # fractional ray index in [0, n)
+    k0 = np.floor(f).astype(np.intp)
+    frac = f - k0
+    k0 %= n
+    k1 = (k0 + 1) % n
+    nearest = np.where(frac < 0.5, k0, k1)
+    reach_k = ranges[nearest]
+    tie = np.abs(frac - 0.5) <= _TIE
+    if np.any(tie):  # half-way between two rays: both must reach the cell
+        reach_k[tie] = np.minimum(ranges[k0[tie]], ranges[k1[tie]])
+    vis = d <= reach_k
+    sel = rc[cand][vis]
+    out[sel[:, 0], sel[:, 1]] = True
+    return out

@@ -12,7 +12,8 @@ semsearch by its own relative test; the peers, which stop on absolute thresholds
 absolute threshold ``tol * V*(s0)`` (``V*`` from semsearch VI at 1e-12, checked in the test
 suite against independent exact VI). The achieved error is measured and printed (``err``);
 a run that misses the target is flagged with ``!``. Each run is a forked child process
-(so peak memory is its own, and a run over ``--timeout`` is killed and reported).
+(so peak memory is its own, and a run over ``--timeout`` is killed and reported) that
+reports the best of up to 3 repetitions within about a second.
 
 Peers and their traps, handled here:
 
@@ -39,7 +40,7 @@ one VI sweep against the machine's copy bandwidth, what warm starts buy, and whe
 Run from the project root (takes several minutes; ``--quick`` for 100x100 and 200x200)::
 
     /work/venv/bin/python benchmarks/bench_planning.py [--quick] [--sizes 100 200 400]
-        [--maps lab_a_scan office_a] [--tol 1e-4] [--timeout 120] [--py-budget 20]
+        [--maps lab_a_scan office_a] [--tol 1e-4] [--timeout 120] [--py-budget 10]
 """
 
 from __future__ import annotations
@@ -342,9 +343,17 @@ def _rss_now() -> int:
 def _child(fn: Callable[[], dict[str, Any]], conn: Any) -> None:
     try:
         rss0 = _rss_now()
-        t0 = time.perf_counter()
-        out = fn()
-        out["time"] = time.perf_counter() - t0
+        best = math.inf
+        spent = 0.0
+        for _ in range(3):  # best of up to 3 runs within about a second (a shared machine)
+            t0 = time.perf_counter()
+            out = fn()
+            dt = time.perf_counter() - t0
+            best = min(best, dt)
+            spent += dt
+            if spent > 1.0:
+                break
+        out["time"] = best
         out["peak_mb"] = max(0.0, (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
                                    - rss0) / 2**20)
         conn.send(out)
@@ -574,7 +583,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--maps", nargs="*", default=["lab_a_scan", "office_a"])
     ap.add_argument("--tol", type=float, default=1e-4)
     ap.add_argument("--timeout", type=float, default=120.0)
-    ap.add_argument("--py-budget", type=float, default=20.0)
+    ap.add_argument("--py-budget", type=float, default=10.0)
     ap.add_argument("--quick", action="store_true", help="sizes 100 200, one map, short caps")
     ap.add_argument("--skip", nargs="*", default=[], choices=["jit", "bandwidth", "reuse"])
     args = ap.parse_args(argv)

@@ -29,12 +29,10 @@ How the data enter:
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
+from semsearch._io import atomic_write
 from semsearch.prior import SemanticPrior
 from semsearch.prior.procthor import (
     annotation_frequencies,
@@ -81,16 +79,8 @@ def build(data_dir: Path, alpha: float = ALPHA, min_count: float = MIN_COUNT) ->
 
 
 def _copy_atomic(src: Path, dst: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        shutil.copyfile(src, tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, dst)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(dst, "wb") as fh:
+        fh.write(src.read_bytes())
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,18 +16,15 @@ is exact.
 
 from __future__ import annotations
 
-import io
-import json
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from semsearch._io import atomic_write
+from semsearch._io import read_npz_json, write_npz_json
 from semsearch._validation import check_finite_scalar, readonly
 from semsearch.mapping.grid import OccupancyGrid
 from semsearch.mapping.objects import MapObject
@@ -202,13 +199,7 @@ class FusedMap:
             "stamp": self.stamp,
             "objects": [o.to_dict() for o in self.objects],
         }
-        blob = np.frombuffer(json.dumps(meta, allow_nan=False).encode("utf-8"), dtype=np.uint8)
-        buf = io.BytesIO()
-        np.savez_compressed(
-            buf, grid=np.asarray(self.grid.data), rooms=np.asarray(self.rooms), meta=blob
-        )
-        with atomic_write(path, "wb") as fh:
-            fh.write(buf.getvalue())
+        write_npz_json(path, {"grid": self.grid.data, "rooms": self.rooms}, meta)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> FusedMap:
@@ -220,45 +211,24 @@ class FusedMap:
             If the file is missing, not such an archive, of another format or version,
             or holds inconsistent fields.
         """
-        p = Path(path)
-        if not p.is_file():
-            raise ValueError(f"path not found: {str(p)!r}")
-        try:
-            with np.load(p, allow_pickle=False) as archive:
-                keys = set(archive.files)
-                missing = sorted({"grid", "rooms", "meta"} - keys)
-                if missing:
-                    raise ValueError(f"{str(p)!r} is not a FusedMap file: it lacks {missing}")
-                grid_data = archive["grid"]
-                rooms = archive["rooms"]
-                meta_bytes = archive["meta"].tobytes()
-        except (OSError, EOFError, ValueError) as exc:  # not a zip, truncated, pickled arrays
-            if "is not a FusedMap file" in str(exc):
-                raise
-            raise ValueError(f"{str(p)!r} is not a readable .npz FusedMap file: {exc}") from exc
-        try:
-            meta = json.loads(meta_bytes.decode("utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{str(p)!r} has a corrupt meta record: {exc}") from exc
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
-            got = meta.get("format") if isinstance(meta, dict) else meta
-            raise ValueError(f"{str(p)!r} is not a FusedMap file: format is {got!r}")
-        if meta.get("version") != FORMAT_VERSION:
-            raise ValueError(
-                f"{str(p)!r} has FusedMap format version {meta.get('version')!r}; "
-                f"this semsearch reads version {FORMAT_VERSION}"
-            )
-        need = ("resolution", "origin", "classes", "stamp", "objects")
-        lacking = [k for k in need if k not in meta]
-        if lacking:
-            raise ValueError(f"{str(p)!r} meta record lacks {lacking}")
+        arrays, meta = read_npz_json(
+            path,
+            arrays=("grid", "rooms"),
+            format_name=FORMAT_NAME,
+            version=FORMAT_VERSION,
+            meta_keys=("resolution", "origin", "classes", "stamp", "objects"),
+        )
         origin = meta["origin"]
         if not isinstance(origin, list) or len(origin) != 3:
-            raise ValueError(f"{str(p)!r} meta record has origin {origin!r}, expected [x, y, yaw]")
+            raise ValueError(f"{str(path)!r} meta record has origin {origin!r}, expected [x, y, yaw]")
         grid = OccupancyGrid(
-            data=grid_data, resolution=meta["resolution"], origin=(origin[0], origin[1], origin[2])
+            data=arrays["grid"], resolution=meta["resolution"], origin=(origin[0], origin[1], origin[2])
         )
         objects = tuple(MapObject.from_dict(d) for d in meta["objects"])
         return cls(
-            grid=grid, classes=tuple(meta["classes"]), objects=objects, rooms=rooms, stamp=meta["stamp"]
+            grid=grid,
+            classes=tuple(meta["classes"]),
+            objects=objects,
+            rooms=arrays["rooms"],
+            stamp=meta["stamp"],
         )

@@ -313,8 +313,13 @@ def choose_method(mdp: GridMDP, heuristic: NDArray[np.float64], start: int, gamm
 
 
 def _map_values(prev: Solution, mdp: GridMDP) -> NDArray[np.float64] | None:
-    """Previous values carried to ``mdp``'s states by cell (+inf where unknown)."""
+    """Previous values carried to ``mdp``'s states by cell (+inf where unknown).
+
+    Only values the previous solve improved on its own heuristic are carried: elsewhere
+    the new heuristic is as good, and skipping them keeps the repair to the old envelope.
+    """
     old = prev.mdp
+    improved = np.asarray(prev.values) < np.asarray(prev.heuristic)
     if old.grid is not None and mdp.grid is not None:
         if not math.isclose(float(old.grid.resolution), float(mdp.grid.resolution)):
             return None
@@ -325,6 +330,7 @@ def _map_values(prev: Solution, mdp: GridMDP) -> NDArray[np.float64] | None:
         return None
     h, w = mdp.shape
     inside = (cells[:, 0] >= 0) & (cells[:, 0] < h) & (cells[:, 1] >= 0) & (cells[:, 1] < w)
+    inside &= improved
     out = np.full(mdp.n_states, np.inf)
     new_s = mdp.index[cells[inside, 0], cells[inside, 1]]
     ok = new_s >= 0

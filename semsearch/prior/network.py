@@ -22,18 +22,17 @@ import difflib
 import json
 import math
 import os
-import tempfile
 import warnings
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
+from semsearch._io import atomic_write
 from semsearch._validation import _short, as_float_array, check_finite_scalar, check_probability
 from semsearch.prior.aliases import DEFAULT_ALIASES, normalise_name
 from semsearch.prior.cooccurrence import (
@@ -67,13 +66,6 @@ FORMAT = "semsearch.prior/1"
 DEFAULT_ROOM_TYPES = ("Bathroom", "Bedroom", "Kitchen", "LivingRoom")
 _DEFAULT_FILE = "procthor_prior.json"
 _CACHE_MAX = 1 << 16
-
-
-def _file_mode() -> int:
-    """Permissions of a new file under the current umask (``mkstemp`` makes 0600)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
 
 
 def _import_pgmpy() -> tuple[Any, Any, Any]:
@@ -838,17 +830,8 @@ class SemanticPrior:
     def to_json(self, path: str | os.PathLike[str]) -> None:
         """Write :meth:`to_dict` as JSON, atomically (temporary file, then ``os.replace``)."""
         text = json.dumps(self.to_dict(), indent=1, sort_keys=True, ensure_ascii=False) + "\n"
-        target = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(text)
-            os.chmod(tmp, _file_mode())
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_write(path, "w") as fh:
+            fh.write(text)
 
     # ----------------------------------------------------------------- inspection
 

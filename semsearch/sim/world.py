@@ -49,20 +49,17 @@ True
 
 from __future__ import annotations
 
-import io
-import json
 import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage as ndi
 
-from semsearch._io import atomic_write
+from semsearch._io import read_npz_json, write_npz_json
 from semsearch._validation import (
     _short,
     as_float_array,
@@ -482,17 +479,11 @@ class World:
             "objects": [o.to_dict() for o in self.objects],
             "episodes": [e.to_dict() for e in self.episodes],
         }
-        blob = np.frombuffer(json.dumps(meta, allow_nan=False).encode("utf-8"), dtype=np.uint8)
-        buf = io.BytesIO()
-        np.savez_compressed(
-            buf,
-            occupancy=np.asarray(self.occupancy.data),
-            rooms=np.asarray(self.rooms),
-            doors=np.asarray(self.doors),
-            meta=blob,
+        write_npz_json(
+            path,
+            {"occupancy": self.occupancy.data, "rooms": self.rooms, "doors": self.doors},
+            meta,
         )
-        with atomic_write(path, "wb") as fh:
-            fh.write(buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> World:
@@ -514,30 +505,14 @@ class World:
         >>> bool((v.occupancy.data == w.occupancy.data).all()), v.objects == w.objects
         (True, True)
         """
-        p = Path(path)
-        if not p.is_file():
-            raise ValueError(f"path not found: {str(p)!r}")
-        missing: list[str] = []
-        try:
-            with np.load(p, allow_pickle=False) as archive:
-                missing = sorted({"occupancy", "rooms", "doors", "meta"} - set(archive.files))
-                if not missing:
-                    occ = archive["occupancy"]
-                    rooms = archive["rooms"]
-                    doors = archive["doors"]
-                    meta = json.loads(archive["meta"].tobytes().decode("utf-8"))
-        except (OSError, EOFError, KeyError, ValueError, UnicodeDecodeError) as exc:
-            raise ValueError(f"{str(p)!r} is not a readable .npz World file: {exc}") from exc
-        if missing:
-            raise ValueError(f"{str(p)!r} lacks the array(s) {missing}")
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
-            got = meta.get("format") if isinstance(meta, dict) else meta
-            raise ValueError(f"{str(p)!r} is not a {FORMAT_NAME} file (format {got!r})")
-        if meta.get("version") != FORMAT_VERSION:
-            raise ValueError(
-                f"{str(p)!r} has World format version {meta.get('version')!r}; "
-                f"this semsearch reads version {FORMAT_VERSION}"
-            )
+        arrays, meta = read_npz_json(
+            path,
+            arrays=("occupancy", "rooms", "doors"),
+            format_name=FORMAT_NAME,
+            version=FORMAT_VERSION,
+            meta_keys=("name", "resolution", "origin", "room_types", "objects", "episodes"),
+        )
+        occ, rooms, doors = arrays["occupancy"], arrays["rooms"], arrays["doors"]
         o = meta["origin"]
         grid = OccupancyGrid(data=occ, resolution=meta["resolution"], origin=(o[0], o[1], o[2]))
         return cls(

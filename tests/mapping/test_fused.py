@@ -96,7 +96,7 @@ def test_bad_files(tmp_path):
     with pytest.raises(ValueError, match="path not found"):
         FusedMap.load(tmp_path / "none.npz")
     (tmp_path / "junk.npz").write_bytes(b"junk")
-    with pytest.raises(ValueError, match="not a readable .npz FusedMap file"):
+    with pytest.raises(ValueError, match="not a readable .npz semsearch.FusedMap file"):
         FusedMap.load(tmp_path / "junk.npz")
     np.savez(tmp_path / "other.npz", a=np.zeros(3))
     with pytest.raises(ValueError, match=r"lacks \['grid', 'meta', 'rooms'\]"):
@@ -104,7 +104,7 @@ def test_bad_files(tmp_path):
     # an archive with a pickled object array is refused, never unpickled
     np.savez(tmp_path / "pickled.npz", grid=np.zeros((2, 2), np.int8), rooms=np.zeros((2, 2), np.int32),
              meta=np.array([{"evil": 1}], dtype=object))
-    with pytest.raises(ValueError, match="not a readable .npz FusedMap file.*allow_pickle"):
+    with pytest.raises(ValueError, match="not a readable .npz semsearch.FusedMap file.*allow_pickle"):
         FusedMap.load(tmp_path / "pickled.npz")
     grid = OccupancyGrid(data=np.zeros((2, 2), np.int8), resolution=1.0)
     FusedMap(grid=grid, classes=CLASSES).save(tmp_path / "ok.npz")

@@ -247,11 +247,11 @@ def test_load_errors(tmp_path):
         World.load(tmp_path / "none.npz")
     junk = tmp_path / "junk.npz"
     junk.write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="not a readable .npz World file"):
+    with pytest.raises(ValueError, match="not a readable .npz semsearch.World file"):
         World.load(junk)
     other = tmp_path / "other.npz"
     np.savez(other, occupancy=np.zeros((2, 2), np.int8))
-    with pytest.raises(ValueError, match="lacks the array"):
+    with pytest.raises(ValueError, match=r"not a semsearch.World file: it lacks \[.doors., .meta., .rooms.\]"):
         World.load(other)
     meta = np.frombuffer(b'{"format": "something.else"}', dtype=np.uint8)
     np.savez(
@@ -261,5 +261,5 @@ def test_load_errors(tmp_path):
         doors=np.zeros((0, 2, 2)),
         meta=meta,
     )
-    with pytest.raises(ValueError, match="format 'something.else'"):
+    with pytest.raises(ValueError, match="format is .something.else."):
         World.load(other)

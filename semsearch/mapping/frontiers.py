@@ -118,7 +118,9 @@ def _check_rooms(rooms: Any, shape: tuple[int, int]) -> NDArray[np.int32] | None
     if rooms is None:
         return None
     if not isinstance(rooms, np.ndarray):
-        raise TypeError(f"rooms must be an (H, W) numpy array of room labels or None, got {type(rooms).__name__}")
+        raise TypeError(
+            f"rooms must be an (H, W) numpy array of room labels or None, got {type(rooms).__name__}"
+        )
     if rooms.shape != shape:
         raise ValueError(f"rooms must have the grid's shape {shape}, got shape {rooms.shape}")
     if rooms.dtype == np.bool_ or not np.issubdtype(rooms.dtype, np.integer):

@@ -23,27 +23,35 @@ region then differs from the exact per-cell line-of-sight test only on cells who
 segment grazes the corner of a blocking cell (``tests/mapping/test_visibility.py``
 measures the agreement on the ipa maps).
 
-The cell containing p never blocks (an object's own cell is often occupied: it stands
-on furniture or against a wall), nor does any cell whose centre lies within
-``see_through_radius`` of p (the object's footprint).
+The object's own support does not hide it. An object's mean often lies in a blocking
+cell: it stands on a table, a shelf or a counter, which the map shows occupied. So the
+cell containing p never blocks, nor does any cell of the same obstacle whose centre lies
+within ``see_through_radius`` (default 0.25 m) of p (the blocking cells of that disc
+8-connected to p's cell): rays leave the table the object stands on, and are stopped by
+everything else, including a chair beside the table. The price: for an object inside a
+wall thinner than the radius, the wall is see-through near it; pass
+``see_through_radius=0`` to make only p's own cell transparent.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage as ndi
 
 from semsearch._validation import _short, as_float_array, check_finite_scalar, check_positive
-from semsearch.mapping.grid import FREE, OccupancyGrid
+from semsearch.mapping.grid import FREE, OCCUPIED, OccupancyGrid
 from semsearch.mapping.raycast import cast_rays
 
-__all__ = ["DEFAULT_OVERSAMPLE", "default_n_rays", "visibility_region"]
+__all__ = ["DEFAULT_OVERSAMPLE", "DEFAULT_SEE_THROUGH_RADIUS", "default_n_rays", "visibility_region"]
 
 #: Rays per cell of arc at d_max: ray spacing at d_max is res / DEFAULT_OVERSAMPLE.
 DEFAULT_OVERSAMPLE = 4.0
+
+#: The obstacle an object sits in is see-through within this distance of it [m].
+DEFAULT_SEE_THROUGH_RADIUS = 0.25
 
 _TIE = 1e-9  # fraction of a ray step within which a cell counts as half-way between two rays
 
@@ -75,7 +83,7 @@ def visibility_region(
     d_max: float,
     *,
     block_unknown: bool = True,
-    see_through_radius: float = 0.0,
+    see_through_radius: float = DEFAULT_SEE_THROUGH_RADIUS,
     n_rays: int | None = None,
 ) -> NDArray[np.bool_]:
     """The cells from which ``point_xy`` is visible within the sensing range.
@@ -93,8 +101,9 @@ def visibility_region(
         If True (default), unknown cells and the grid's edge block the line of sight
         too, as METHOD.md asks ("conservatively"); if False only occupied cells do.
     see_through_radius : float
-        Blocking cells whose centre is within this distance of p do not block [m],
-        >= 0; the cell containing p never blocks.
+        Cells of the obstacle that p lies in (blocking cells 8-connected to p's cell)
+        whose centre is within this distance of p do not block [m], >= 0; the cell
+        containing p never blocks (module docstring).
     n_rays : int, optional
         Number of rays, >= 8; default :func:`default_n_rays` ``(d_max, resolution)``.
 
@@ -114,7 +123,7 @@ def visibility_region(
     module docstring says how rays are turned into cells. Cost: ``n_rays`` exact grid
     walks of at most ``d_max / res`` cells each, plus O((d_max / res)^2) for the
     candidate cells, independent of the grid's size (besides one copy of the grid when
-    a cell near p has to be cleared).
+    p lies in an obstacle).
 
     Examples
     --------
@@ -151,7 +160,7 @@ def visibility_region(
     out = np.zeros((h, w), dtype=bool)
     # Candidate window: every cell whose centre can lie within d_max of p.
     prc = grid.world_to_cell(p)[0]
-    reach = int(math.ceil(max(hi, clear_r) / res)) + 1
+    reach = math.ceil(max(hi, clear_r) / res) + 1
     r0, r1 = max(int(prc[0]) - reach, 0), min(int(prc[0]) + reach + 1, h)
     c0, c1 = max(int(prc[1]) - reach, 0), min(int(prc[1]) + reach + 1, w)
     if r0 >= r1 or c0 >= c1:
@@ -162,11 +171,20 @@ def visibility_region(
     dist = np.hypot(offset[:, 0], offset[:, 1])
 
     data = np.asarray(grid.data)
-    # Cells that must not block: p's own cell and the see-through disc.
-    clear = dist <= clear_r
-    if grid.cell_inside(prc[None, :])[0]:
-        clear |= (rc[:, 0] == prc[0]) & (rc[:, 1] == prc[1])
-    clear &= data[rc[:, 0], rc[:, 1]] != FREE
+    # Cells that must not block: p's own cell and, within see_through_radius of p, the
+    # rest of the obstacle p sits in (blocking cells of that disc 8-connected to p's cell).
+    win = data[r0:r1, c0:c1]
+    blocking = (win != FREE) if block_unknown else (win == OCCUPIED)
+    pr, pc = int(prc[0]) - r0, int(prc[1]) - c0
+    clear = np.zeros(blocking.shape, dtype=bool)
+    if grid.cell_inside(prc[None, :])[0] and blocking[pr, pc]:
+        clear[pr, pc] = True
+        if clear_r > 0.0:
+            near = blocking & (dist.reshape(blocking.shape) <= clear_r)
+            near[pr, pc] = True
+            labels, _ = ndi.label(near, structure=np.ones((3, 3), dtype=bool))
+            clear |= labels == labels[pr, pc]
+    clear = clear.ravel()
     if np.any(clear):
         cleared = data.copy()
         cleared[rc[clear, 0], rc[clear, 1]] = FREE

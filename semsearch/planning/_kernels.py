@@ -161,6 +161,9 @@ def _heap_pop(hv, hi, n):
 def relaxation_bound(indptr, indices, terminal, src, gamma, start, margin, out):
     """Value of the deterministic relaxation, by a max-product Dijkstra; return pops.
 
+    ``indptr, indices``: the predecessors of each state in CSR form (a superset is fine:
+    terminal predecessors are skipped, duplicates are harmless).
+
     ``out[s] = max over successors s' of phi(s')`` with
     ``phi(s') = max(src[s'], gamma * out[s'] if s' is not terminal)``: the best a robot
     could collect if it could pick the outcome of every move (``src`` is what arriving at
@@ -201,6 +204,8 @@ def relaxation_bound(indptr, indices, terminal, src, gamma, start, margin, out):
         pops += 1
         for j in range(indptr[u], indptr[u + 1]):
             p = indices[j]
+            if terminal[p]:
+                continue
             if v > out[p]:
                 out[p] = v
                 cand = gamma * v
@@ -304,7 +309,7 @@ def slip_bound(indptr, indices, next_state, prob, nbr, p0, p1, structured, termi
         pops += 1
         for j in range(indptr[u], indptr[u + 1]):
             p = indices[j]
-            if settled[p]:
+            if settled[p] or terminal[p]:
                 continue
             hp = _bound_backup(p, next_state, prob, nbr, p0, p1, structured, gamma, arrive,
                                settled, tau)

@@ -29,6 +29,11 @@ What the paper leaves open, decided here:
   resolve aliases (``SemanticPrior.canonical_class``), the map classes that stand for the
   same knowledge-base class are used (their probabilities summed: ``"tv"`` and
   ``"tv_monitor"`` are one class). A target that matches no map class is a ValueError.
+- **Visibility.** V = ``visibility_model(grid, o_I.mean, d_min, d_max)`` with
+  ``(d_min, d_max) = visibility_range``, default :data:`DEFAULT_VISIBILITY_RANGE`
+  (0.1, 5.0) m, the simulator's detector range (the paper gives no value). The default
+  model makes the obstacle the object sits on see-through within 0.25 m
+  (:func:`semsearch.mapping.visibility.visibility_region`).
 - **Rooms.** ``P(c_T | E_j, r_j) = prior.target_probability(target, E_j)`` with ``E_j``
   the evidence of room ``r_j``: ``prior.evidence_from_objects(class probs of the objects
   whose room_id is r_j, fused_map.classes, lambda_=params.lambda_)`` (the paper's lambda
@@ -221,7 +226,7 @@ def object_target_probabilities(
 def _threshold_evidence(class_probs: Any, classes: Sequence[str], lambda_: float = 0.5) -> set[str]:
     probs = np.asarray(class_probs, dtype=np.float64).reshape(-1, len(classes))
     hit = np.any(probs > lambda_, axis=0)
-    return {classes[k] for k in np.flatnonzero(hit)}
+    return {classes[int(k)] for k in np.flatnonzero(hit)}
 
 
 def room_target_probabilities(

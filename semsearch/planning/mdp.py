@@ -136,6 +136,9 @@ class GridMDP:
         Whether the dynamics have the slip structure (outcomes 1 and 2 of action ``a`` are
         the intended moves of ``a - 1`` and ``a + 1``, with the same probabilities
         ``p0, p1, p1`` everywhere): the solvers then use the 8-successor fast path.
+    symmetric : bool
+        Structured, and every move can be undone by the opposite move: the heuristic then
+        uses the successor table as the reverse graph instead of building one.
 
     Examples
     --------
@@ -162,6 +165,7 @@ class GridMDP:
     p0: float = field(init=False, repr=False)
     p1: float = field(init=False, repr=False)
     nbr: NDArray[np.int32] = field(init=False, repr=False)
+    symmetric: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         ns = np.asarray(self.next_state)
@@ -222,6 +226,15 @@ class GridMDP:
                 np.array_equal(ns[:, :, 1], np.roll(nbr, 1, axis=1))
                 and np.array_equal(ns[:, :, 2], np.roll(nbr, -1, axis=1))
             )
+        # Symmetric moves (p -> u by a move iff u -> p by the opposite move), as on any
+        # grid from from_grid: the predecessors of u are then its 8 successors.
+        symmetric = False
+        if structured:
+            back = nbr[nbr, (np.arange(8) + 4) % 8]
+            me = np.broadcast_to(np.arange(n, dtype=np.int32)[:, None], nbr.shape)
+            moved = nbr != me
+            symmetric = bool(np.array_equal(back[moved], me[moved]))
+        object.__setattr__(self, "symmetric", symmetric)
         for name, val in (("next_state", ns), ("prob", pr), ("reward", rw), ("terminal", tm),
                           ("cells", ce), ("index", index), ("nbr", nbr)):
             object.__setattr__(self, name, readonly(val))

@@ -16,8 +16,12 @@ K (:func:`expected_reward`). The Gaussian kernel is centrally symmetric
 correlation and convolution agree; :func:`expected_reward` correlates, so that a
 user's asymmetric kernel is oriented right too. It is computed as two 1-D passes when K
 is separable (a covariance diagonal in the grid's axes) and as one FFT convolution
-(overlap-add) otherwise, never as a loop over cells. Mass that falls off the grid earns
-nothing (zero padding): off-grid cells are neither frontier nor visible.
+(overlap-add) otherwise, never as a loop over cells, and only over the bounding box of
+the non-zero weights grown by the kernel's half-size (outside it the reward is 0). Mass
+that falls off the grid earns nothing (zero padding): off-grid cells are neither
+frontier nor visible. Cells out of reach of every weighted cell get exactly 0 on both
+paths (the FFT path masks its round-off with the support, found by a second FFT of the
+indicator images).
 
 :func:`gaussian_reward` is the default :class:`semsearch.protocols.RewardBuilder`.
 """
@@ -31,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage as ndi
-from scipy import signal
+from scipy import signal, special
 
 from semsearch._validation import _short, as_float_array, check_covariance, check_positive, check_probability
 
@@ -52,8 +56,7 @@ __all__ = [
 #: Truncation of the position kernel: +- this many marginal standard deviations per axis.
 DEFAULT_N_SIGMA = 3.0
 
-_SUBSAMPLES = 5  # points per cell and axis at which the Gaussian density is integrated
-_NOISE = 1e-12  # FFT round-off below this fraction of sum(|weights|) is set to zero
+_SUBSAMPLES = 9  # sub-intervals per cell along the split axis of the position kernel
 
 
 def position_kernel(
@@ -83,14 +86,18 @@ def position_kernel(
 
     Notes
     -----
-    Each cell's mass is the density integrated by the midpoint rule on 5 x 5 points per
-    cell, with the covariance widened by the variance ``(res / 5)^2 / 12`` of one
-    sub-cell, so that a (near-)singular covariance still puts its mass on the right
-    cells. Before renormalisation the box holds ``erf(n_sigma / sqrt 2)^2`` of the mass
-    for an axis-aligned covariance (99.46 % at 3 sigma) and at least
-    ``1 - 2 (1 - erf(n_sigma / sqrt 2))`` (99.46 %) for any. Qian, Fu, Xiao, Section
-    "Frontier Detection and Exploration": "discretizing the robot's Gaussian position
-    distribution".
+    Cell masses are integrated exactly along one axis and by sub-intervals along the
+    other: split each column into 9 sub-intervals, take the exact marginal mass of x in
+    each (``Phi`` differences), times the exact mass of the row under the conditional
+    ``y | x`` (normal, mean ``x cov_xy / cov_xx``, variance ``det / cov_xx``) at the
+    sub-interval's midpoint. For an axis-aligned covariance this is exact (products of
+    ``erf`` differences); with correlation the error comes only from the conditional mean
+    moving within a sub-interval. The axis with the larger variance is the one split, so
+    singular covariances (a line, or zero) work too. Before renormalisation the box holds
+    ``erf(n_sigma / sqrt 2)^2`` of the mass for an axis-aligned covariance (99.46 % at 3
+    sigma) and at least ``1 - 2 (1 - erf(n_sigma / sqrt 2))`` (99.46 %) for any. Qian, Fu,
+    Xiao, Section "Frontier Detection and Exploration": "discretizing the robot's Gaussian
+    position distribution".
 
     Examples
     --------
@@ -108,18 +115,39 @@ def position_kernel(
     hr = max(0, math.ceil(ns * sy / res - 0.5))
     if hc == 0 and hr == 0:
         return np.ones((1, 1))
-    s = _SUBSAMPLES
-    sub = ((np.arange(s) + 0.5) / s - 0.5) * res  # sub-point offsets inside a cell [m]
-    x = (np.arange(-hc, hc + 1)[:, None] * res + sub[None, :]).ravel()  # (2hc+1)*s
-    y = (np.arange(-hr, hr + 1)[:, None] * res + sub[None, :]).ravel()
-    reg = cov + np.eye(2) * (res / s) ** 2 / 12.0
-    inv = np.linalg.inv(reg)
-    yy, xx = np.meshgrid(y, x, indexing="ij")
-    q = inv[0, 0] * xx * xx + 2.0 * inv[0, 1] * xx * yy + inv[1, 1] * yy * yy
-    dens = np.exp(-0.5 * q)
-    k = dens.reshape(2 * hr + 1, s, 2 * hc + 1, s).sum(axis=(1, 3))
-    k = 0.5 * (k + k[::-1, ::-1])  # exact central symmetry despite round-off
+    if cov[1, 1] > cov[0, 0]:  # split the axis with the larger variance
+        swapped = np.array([[cov[1, 1], cov[0, 1]], [cov[0, 1], cov[0, 0]]])
+        k = _cell_masses(swapped, res, hr, hc).T
+    else:
+        k = _cell_masses(cov, res, hc, hr)
+    k = np.clip(0.5 * (k + k[::-1, ::-1]), 0.0, None)  # exact central symmetry despite round-off
     return np.asarray(k / k.sum(), dtype=np.float64)
+
+
+def _cell_masses(cov: NDArray[np.float64], res: float, ha: int, hb: int) -> NDArray[np.float64]:
+    """(2 hb + 1, 2 ha + 1) masses of N(0, cov) on cells, axis a (cov[0, 0]) split in sub-intervals."""
+    s = _SUBSAMPLES
+    var_a = cov[0, 0]
+    bounds_a = (np.arange(-ha * s, (ha + 1) * s + 1) / s - 0.5) * res  # sub-interval edges on axis a
+    if var_a > 0.0:
+        mass_a = np.diff(special.ndtr(bounds_a / math.sqrt(var_a)))
+        beta = cov[0, 1] / var_a
+        var_b = max(cov[1, 1] - cov[0, 1] * beta, 0.0)
+    else:
+        mass_a = np.zeros(bounds_a.size - 1)
+        mass_a[mass_a.size // 2] = 1.0  # all of it at 0, the middle of the central sub-interval
+        beta = 0.0
+        var_b = cov[1, 1]
+    mid_a = 0.5 * (bounds_a[1:] + bounds_a[:-1])
+    bounds_b = (np.arange(-hb, hb + 2) - 0.5) * res  # cell edges on axis b
+    z = bounds_b[:, None] - beta * mid_a[None, :]
+    if var_b > 0.0:
+        cdf = special.ndtr(z / math.sqrt(var_b))
+    else:
+        cdf = (z > 0.0).astype(np.float64) + 0.5 * (z == 0.0)
+    mass_b = np.diff(cdf, axis=0)  # (2 hb + 1, n_sub)
+    joint = mass_b * mass_a[None, :]
+    return np.asarray(joint.reshape(2 * hb + 1, 2 * ha + 1, s).sum(axis=2), dtype=np.float64)
 
 
 def _check_kernel(kernel: Any) -> NDArray[np.float64]:
@@ -171,6 +199,21 @@ def expected_reward(weights: ArrayLike, kernel: ArrayLike) -> NDArray[np.float64
     k = _check_kernel(kernel)
     if k.size == 1:
         return w * float(k[0, 0])
+    # Only the bounding box of the weights, grown by the kernel's half-size, can be > 0.
+    out = np.zeros(w.shape, dtype=np.float64)
+    rows = np.flatnonzero(w.any(axis=1))
+    if rows.size == 0:
+        return out
+    cols = np.flatnonzero(w.any(axis=0))
+    kh, kw = k.shape[0] // 2, k.shape[1] // 2
+    r0, r1 = max(int(rows[0]) - kh, 0), min(int(rows[-1]) + kh + 1, w.shape[0])
+    c0, c1 = max(int(cols[0]) - kw, 0), min(int(cols[-1]) + kw + 1, w.shape[1])
+    out[r0:r1, c0:c1] = _correlate(w[r0:r1, c0:c1], k)
+    return out
+
+
+def _correlate(w: NDArray[np.float64], k: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Zero-padded correlation of ``w`` with the centred kernel ``k``, >= 0."""
     u, sv, vt = np.linalg.svd(k)
     if sv.size < 2 or sv[1] <= 1e-12 * sv[0]:
         # Separable: two exact 1-D passes (zeros stay zero).
@@ -181,9 +224,13 @@ def expected_reward(weights: ArrayLike, kernel: ArrayLike) -> NDArray[np.float64
         out = ndi.correlate1d(w, np.clip(col, 0.0, None), axis=0, mode="constant", cval=0.0)
         out = ndi.correlate1d(out, np.clip(row, 0.0, None), axis=1, mode="constant", cval=0.0)
     else:
-        out = signal.oaconvolve(w, k[::-1, ::-1], mode="same")
-        total = float(np.abs(w).sum())
-        out[out < _NOISE * total] = 0.0
+        flipped = k[::-1, ::-1]
+        out = signal.oaconvolve(w, flipped, mode="same")
+        # The exact support (integer counts, robust to round-off): zero stays zero.
+        hits = signal.oaconvolve(
+            (w > 0.0).astype(np.float64), (flipped > 0.0).astype(np.float64), mode="same"
+        )
+        out[hits < 0.5] = 0.0
     np.maximum(out, 0.0, out=out)
     return np.asarray(out, dtype=np.float64)
 

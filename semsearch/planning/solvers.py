@@ -166,7 +166,10 @@ def _model_args(mdp: GridMDP) -> tuple[Any, ...]:
 
 
 def _predecessors(mdp: GridMDP) -> tuple[NDArray[np.int64], NDArray[np.int32]]:
+    """The reverse graph (CSR); a superset that may include terminal predecessors."""
     n = mdp.n_states
+    if mdp.structured and mdp.symmetric:
+        return np.arange(0, 8 * (n + 1), 8, dtype=np.int64), np.asarray(mdp.nbr).reshape(-1)
     indptr = np.zeros(n + 1, np.int64)
     indices = np.empty(n * 24, np.int32)
     nnz = _kernels.predecessor_csr(mdp.next_state, mdp.prob, mdp.nbr, mdp.structured,

@@ -389,3 +389,18 @@ def test_solver_kernels_py_func_match_jit():
     r0 = results[0]
     half = (len(r0) - 3) // 2
     np.testing.assert_allclose(r0[4], r0[4 + half], rtol=1e-12)
+
+
+@given(grid_problems(max_side=9))
+def test_symmetric_reverse_graph_matches_csr(problem):
+    # (the relaxation is unique; the slip-aware bound depends on how ties settle)
+    free, reward, terminal, slip, gamma, _start = problem
+    mdp = GridMDP.from_grid(free, reward, terminal, slip)
+    assert mdp.symmetric or not mdp.structured
+    # the same model with outcomes 1 and 2 swapped: not structured, so a real CSR is built
+    other = GridMDP(next_state=np.asarray(mdp.next_state)[:, :, [0, 2, 1]],
+                    prob=np.asarray(mdp.prob)[:, :, [0, 2, 1]], reward=mdp.reward,
+                    terminal=mdp.terminal, cells=mdp.cells, shape=mdp.shape)
+    a = admissible_heuristic(mdp, gamma)
+    b = admissible_heuristic(other, gamma)
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-300)

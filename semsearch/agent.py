@@ -1,0 +1,700 @@
+"""The closed loop: observations in, commands out.
+
+:class:`SearchAgent` is the composition root of semsearch: it wires object-level semantic
+SLAM (:mod:`semsearch.mapping`), the semantic prior (:mod:`semsearch.prior`) and
+probabilistic planning (:mod:`semsearch.planning`) into the search of Qian, Fu, Xiao. It
+never reads ground truth: everything it knows comes from :class:`~semsearch.types.Observation`
+(the SLAM map, the pose belief and the detections of a frame), so the same code runs on the
+simulator and on a real robot (``docs/ros2.md``).
+
+One call of :meth:`SearchAgent.step`:
+
+1. fuse the frame's detections into the object map (:class:`~semsearch.mapping.ObjectMap`);
+2. re-segment the rooms when the grid has changed enough, keeping room IDs stable
+   (:func:`~semsearch.mapping.segment_rooms`, :func:`~semsearch.mapping.track_rooms`);
+3. check the mission status from the objects' class beliefs (cheap, every frame);
+4. replan when needed (no plan, the goal regime changed, the path is used up, the map
+   changed, or ``replan_period`` passed): :func:`~semsearch.planning.select_goal` gives
+   the status, the target states F and the reward image; both are projected onto the
+   coarse planning grid of the obstacle-inflated map, a :class:`~semsearch.planning.GridMDP`
+   is built and solved from the robot's cell by LRTDP, warm-started from the last cycle;
+5. follow the policy's most likely path with a pure-pursuit controller within the speed
+   limits (or, in the visibility region of the object of interest, turn to face it).
+
+Decided here where the paper is silent:
+
+- **Reaching F.** Frontier cells lie next to unknown space and visibility-region cells can
+  hug walls, so many of them are not states of the inflated planning grid. The target
+  states are the planning states within ``goal_reach`` of a cell of F (the reward image is
+  spread the same way by a maximum filter), which is where a robot of that radius stops.
+- **Unreachable goals.** A plan whose start value is 0 reaches no reward. For REDUCE
+  UNCERTAINTY the object is set aside (``unreachable_objects``) and the goal is formed
+  again without it; for EXPLORE the frontier cells of the goal are marked exhausted.
+- **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
+  from there (an opening the sensor cannot see through) is marked exhausted and dropped.
+  With every frontier exhausted and no candidate left, the mission ends FAILED.
+- **Determinism.** The solver's budget per cycle is a number of LRTDP trials
+  (``max_trials``), not wall time, so the same observations give the same commands.
+  ``plan_time_budget`` adds a wall-clock cap for real robots (at the price of determinism).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from semsearch._validation import _short, check_positive, check_rng
+from semsearch.mapping import (
+    DirichletDetectorModel,
+    FusedMap,
+    ObjectMap,
+    OccupancyGrid,
+    RoomTrack,
+    segment_rooms,
+    track_rooms,
+)
+from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers
+from semsearch.params import SearchParams
+from semsearch.planning.goals import (
+    DEFAULT_VISIBILITY_RANGE,
+    Goal,
+    MissionStatus,
+    object_target_probabilities,
+    select_goal,
+)
+from semsearch.planning.mdp import GridMDP, coarsen_mask, coarsen_values, planning_grid
+from semsearch.planning.rewards import gaussian_reward
+from semsearch.planning.solvers import Solution, solve
+from semsearch.types import Command, Declaration, Observation
+
+__all__ = ["AgentConfig", "FrontierBaseline", "PlanningCycle", "SearchAgent"]
+
+#: Detector concentration on the true class of the agent's default detector model: the
+#: simulator's default (``semsearch.sim.DEFAULT_TRUE_CLASS_ALPHA``). The authors' 1.1 is
+#: so flat that no object is ever confirmed within a mission; calibrate yours with
+#: :meth:`DirichletDetectorModel.fit`.
+DEFAULT_TRUE_CLASS_ALPHA = 2.0
+
+#: Goal-forming attempts per planning cycle (each one sets an unreachable goal aside).
+_MAX_GOAL_ATTEMPTS = 25
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AgentConfig:
+    """Robot and loop settings of a :class:`SearchAgent` (the paper's are in SearchParams).
+
+    Parameters
+    ----------
+    robot_radius : float
+        [m]; obstacles are inflated by it. Default 0.18 (the simulator's robot).
+    max_v, max_omega : float
+        Speed limits [m/s], [rad/s]; defaults 0.2 and 0.4, the authors' robot.
+    planning_factor : int or None
+        Mapping cells per planning cell along each axis; None: about the robot radius.
+    lookahead : float
+        Pure-pursuit look-ahead distance [m].
+    goal_reach : float
+        A planning state is a target state when it lies within this distance of a cell of
+        F [m]; default ``robot_radius + 0.15``.
+    replan_period : float
+        Replan at least this often [s of observation time].
+    map_change_fraction : float
+        Replan (and re-segment rooms) when this fraction of the grid's cells changed
+        value since the last time, in (0, 1].
+    max_trials : int
+        LRTDP trials per planning cycle (deterministic budget).
+    plan_time_budget : float or None
+        Optional wall-clock cap per planning cycle [s].
+    path_max_len : int
+        Longest path handed to the controller [planning cells].
+    visibility_range : (float, float)
+        ``(d_min, d_max)`` of the visibility region [m]; match your detector's range.
+    exhausted_radius : float
+        Frontier cells within this distance of the robot are marked exhausted when the
+        robot stands at a frontier that persists [m].
+    """
+
+    robot_radius: float = 0.18
+    max_v: float = 0.2
+    max_omega: float = 0.4
+    planning_factor: int | None = None
+    lookahead: float = 0.45
+    goal_reach: float | None = None
+    replan_period: float = 5.0
+    map_change_fraction: float = 0.01
+    max_trials: int = 3000
+    plan_time_budget: float | None = None
+    path_max_len: int = 600
+    visibility_range: tuple[float, float] = DEFAULT_VISIBILITY_RANGE
+    exhausted_radius: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_positive("robot_radius", self.robot_radius, "m")
+        check_positive("max_v", self.max_v, "m/s")
+        check_positive("max_omega", self.max_omega, "rad/s")
+        check_positive("lookahead", self.lookahead, "m")
+        check_positive("replan_period", self.replan_period, "s")
+        check_positive("exhausted_radius", self.exhausted_radius, "m")
+        if self.goal_reach is not None:
+            check_positive("goal_reach", self.goal_reach, "m")
+        if not (0.0 < float(self.map_change_fraction) <= 1.0):
+            raise ValueError(f"map_change_fraction must lie in (0, 1], got {self.map_change_fraction!r}")
+        for name in ("max_trials", "path_max_len"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+        if self.planning_factor is not None and (
+            isinstance(self.planning_factor, bool)
+            or not isinstance(self.planning_factor, int)
+            or self.planning_factor < 1
+        ):
+            raise ValueError(f"planning_factor must be None or an int >= 1, got {self.planning_factor!r}")
+        if self.plan_time_budget is not None:
+            check_positive("plan_time_budget", self.plan_time_budget, "s")
+        lo, hi = (float(v) for v in self.visibility_range)
+        if not (0.0 <= lo < hi and math.isfinite(hi)):
+            raise ValueError(
+                f"visibility_range must be (d_min, d_max) with 0 <= d_min < d_max, got {self.visibility_range!r}"
+            )
+
+    @property
+    def reach(self) -> float:
+        """The effective goal reach [m]."""
+        return self.robot_radius + 0.15 if self.goal_reach is None else float(self.goal_reach)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlanningCycle:
+    """What one planning cycle did (for logs, benchmarks and the paper's planning time)."""
+
+    time: float  #: observation time [s]
+    status: str  #: MissionStatus name
+    wall_time: float  #: goal forming + model building + solving [s]
+    solve_time: float  #: the solver alone [s]
+    n_states: int
+    n_backups: int
+    converged: bool
+    start_value: float
+    reason: str
+
+
+def _wrap(a: float) -> float:
+    return math.pi - math.fmod(math.pi - a, 2.0 * math.pi) if a > math.pi or a <= -math.pi else a
+
+
+def _first_loop_cut(cells: NDArray[np.intp]) -> NDArray[np.intp]:
+    """The path up to (excluding) its first revisited cell: an unconverged greedy policy
+    can cycle, and the controller should not be sent round the loop."""
+    seen: set[tuple[int, int]] = set()
+    for k, (r, c) in enumerate(cells.tolist()):
+        if (r, c) in seen:
+            return cells[:k]
+        seen.add((r, c))
+    return cells
+
+
+def _disk(radius_cells: float) -> NDArray[np.bool_]:
+    r = max(0, math.floor(radius_cells))
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    return np.asarray(xx * xx + yy * yy <= radius_cells * radius_cells + 1e-9)
+
+
+class SearchAgent:
+    """Search for an object of class ``target`` in an unknown building.
+
+    Parameters
+    ----------
+    target : str
+        The class to find, a name of ``classes`` (or an alias the prior resolves).
+    classes : sequence of str
+        The detector's class vocabulary: ``Detection.confidences`` are over these.
+    prior : SemanticPrior or None
+        The semantic prior; default ``SemanticPrior.default()`` (loaded on construction).
+    params : SearchParams
+        The paper's thresholds and the ablation switches.
+    detector_model : DirichletDetectorModel or None
+        Default ``DirichletDetectorModel.symmetric(len(classes), 2.0)``
+        (:data:`DEFAULT_TRUE_CLASS_ALPHA`).
+    config : AgentConfig
+        Robot and loop settings.
+    fused_map : FusedMap or None
+        A map from an earlier mission in the same building: its objects seed the object
+        map (the grid and rooms come from the new mission's SLAM).
+    rng : int, Generator or None
+        Seeds the solver's trial sampling.
+
+    Examples
+    --------
+    >>> from semsearch.prior import SemanticPrior
+    >>> agent = SearchAgent("Television", ["Television", "Sofa"], prior=SemanticPrior.uniform())
+    >>> agent.status
+    'EXPLORE'
+    """
+
+    def __init__(
+        self,
+        target: str,
+        classes: Sequence[str],
+        *,
+        prior: Any = None,
+        params: SearchParams | None = None,
+        detector_model: DirichletDetectorModel | None = None,
+        config: AgentConfig | None = None,
+        fused_map: FusedMap | None = None,
+        rng: Any = None,
+    ) -> None:
+        if not isinstance(target, str) or not target:
+            raise TypeError(f"target must be a non-empty str, got {_short(target)}")
+        if prior is None:
+            from semsearch.prior import SemanticPrior
+
+            prior = SemanticPrior.default()
+        if not callable(getattr(prior, "target_probability", None)):
+            raise TypeError(f"prior must have target_probability(target, evidence), got {_short(prior)}")
+        self.params = SearchParams() if params is None else params
+        if not isinstance(self.params, SearchParams):
+            raise TypeError(f"params must be a SearchParams, got {_short(params)}")
+        self.config = AgentConfig() if config is None else config
+        if not isinstance(self.config, AgentConfig):
+            raise TypeError(f"config must be an AgentConfig, got {_short(config)}")
+        names = tuple(classes) if not isinstance(classes, str) else None
+        if not names:
+            raise ValueError(f"classes must be a non-empty sequence of str, got {_short(classes)}")
+        if detector_model is None:
+            detector_model = DirichletDetectorModel.symmetric(len(names), DEFAULT_TRUE_CLASS_ALPHA)
+        if fused_map is not None:
+            if not isinstance(fused_map, FusedMap):
+                raise TypeError(f"fused_map must be a FusedMap, got {_short(fused_map)}")
+            if fused_map.classes != names:
+                raise ValueError(
+                    f"fused_map.classes must equal classes, got {list(fused_map.classes)} and {list(names)}"
+                )
+            self._objects = ObjectMap.from_objects(names, fused_map.objects, detector_model=detector_model)
+        else:
+            self._objects = ObjectMap(names, detector_model=detector_model)
+        self.target = target
+        self.prior = prior
+        self._rng = check_rng(rng)
+        # Fails now, not mid-mission, when the target is no class of the map.
+        probe = FusedMap(grid=OccupancyGrid(data=np.zeros((1, 1), np.int8), resolution=1.0), classes=names)
+        object_target_probabilities(probe, target, prior)
+
+        self._track: RoomTrack | None = None
+        self._seg_grid: OccupancyGrid | None = None
+        self._fused: FusedMap | None = fused_map
+        self._goal: Goal | None = None
+        self._planned = False
+        self._solution: Solution | None = None
+        self._mdp: GridMDP | None = None
+        self._coarse: OccupancyGrid | None = None
+        self._path_xy = np.zeros((0, 2))
+        self._plan_time = -math.inf
+        self._plan_grid: OccupancyGrid | None = None
+        self._plan_regime = ""
+        self._status = MissionStatus.EXPLORE
+        self._declared: Declaration | None = None
+        self._exhausted: NDArray[np.bool_] | None = None
+        self.unreachable_objects: set[int] = set()
+        self.cycles: list[PlanningCycle] = []
+
+    # -- public state ------------------------------------------------------------------------
+    @property
+    def status(self) -> str:
+        """The mission status of the last step: a :class:`MissionStatus` name ("EXPLORE", ...)."""
+        return self._status.name
+
+    @property
+    def fused_map(self) -> FusedMap | None:
+        """The fused map E_t of the last step (save it for the next mission)."""
+        return self._fused
+
+    @property
+    def goal(self) -> Goal | None:
+        """The goal of the last planning cycle."""
+        return self._goal
+
+    @property
+    def path(self) -> NDArray[np.float64]:
+        """The planned path (N, 2) [m] of the last planning cycle."""
+        return self._path_xy
+
+    @property
+    def planning_grid(self) -> OccupancyGrid | None:
+        """The coarse planning grid of the last cycle (its transforms are the planner's)."""
+        return self._coarse
+
+    @property
+    def planning_time(self) -> float:
+        """Wall time spent planning so far [s]."""
+        return float(sum(c.wall_time for c in self.cycles))
+
+    # -- the loop ------------------------------------------------------------------------------
+    def step(self, observation: Observation) -> Command:
+        """Take one frame; return the command for the robot."""
+        if not isinstance(observation, Observation):
+            raise TypeError(f"observation must be an Observation, got {_short(observation)}")
+        if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
+            return self._stop_command()
+        obs = observation
+        grid: OccupancyGrid = obs.grid
+        pose = np.asarray(obs.pose_mean, dtype=np.float64)
+        pose_cov = np.asarray(obs.pose_cov, dtype=np.float64)
+        self._objects.update(list(obs.detections), pose, pose_cov, obs.time)
+        rooms = self._update_rooms(grid)
+        self._fused = FusedMap.fuse(
+            grid, self._objects.objects, rooms, classes=self._objects.classes, stamp=obs.time
+        )
+
+        done = self._check_done(self._fused)
+        if done is not None:
+            self._declare(done)
+            return self._stop_command()
+        if self._should_replan(obs, grid, pose):
+            self._replan(obs, grid, pose, pose_cov)
+            if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
+                return self._stop_command()
+        v, w = self._control(pose)
+        return Command(v=v, omega=w, path=self._path_xy, status=self._status.name)
+
+    @staticmethod
+    def _reward_builder(
+        weights: NDArray[np.float64], cov_xy: NDArray[np.float64], resolution: float
+    ) -> NDArray[np.float64]:
+        return gaussian_reward(weights, cov_xy, resolution)
+
+    # -- rooms ---------------------------------------------------------------------------------
+    def _changed_fraction(self, old: OccupancyGrid | None, new: OccupancyGrid) -> float:
+        if (
+            old is None
+            or old.shape != new.shape
+            or old.origin != new.origin
+            or old.resolution != new.resolution
+        ):
+            return 1.0
+        return float(np.count_nonzero(old.data != new.data)) / new.data.size
+
+    def _update_rooms(self, grid: OccupancyGrid) -> NDArray[np.int32]:
+        old = self._seg_grid
+        if self._track is not None and self._changed_fraction(old, grid) < self.config.map_change_fraction:
+            return self._track.labels
+        labels = segment_rooms(grid)
+        previous = self._track
+        offset = (0, 0)
+        if previous is not None and old is not None:
+            if old.resolution != grid.resolution or old.origin[2] != grid.origin[2]:
+                previous = None
+            else:
+                offset = (
+                    round((old.origin[1] - grid.origin[1]) / grid.resolution),
+                    round((old.origin[0] - grid.origin[0]) / grid.resolution),
+                )
+        self._track = track_rooms(labels, previous, offset=offset)
+        self._seg_grid = grid
+        return self._track.labels
+
+    # -- goal regime and completion --------------------------------------------------------------
+    def _target_probs(self, fused: FusedMap) -> NDArray[np.float64]:
+        return object_target_probabilities(fused, self.target, self.prior)
+
+    def _check_done(self, fused: FusedMap) -> Any:
+        probs = self._target_probs(fused)
+        if probs.size == 0:
+            return None
+        i = int(np.argmax(probs))
+        if probs[i] > 1.0 - self.params.epsilon:
+            return fused.objects[i], float(probs[i])
+        return None
+
+    def _regime(self, fused: FusedMap) -> str:
+        """EXPLORE or REDUCE_UNCERTAINTY by the thresholds alone (no frontier work)."""
+        probs = self._target_probs(fused)
+        keep = [k for k, o in enumerate(fused.objects) if o.id not in self.unreachable_objects]
+        best = float(probs[keep].max()) if keep else 0.0
+        if best <= self.params.tau or not self.params.use_uncertainty_reduction:
+            return MissionStatus.EXPLORE.name
+        return MissionStatus.REDUCE_UNCERTAINTY.name
+
+    def _declare(self, found: tuple[Any, float]) -> None:
+        obj, p = found
+        self._status = MissionStatus.DONE
+        self._declared = Declaration(
+            object_id=obj.id, class_name=self.target, class_probability=p, mean=obj.mean, cov=obj.cov
+        )
+
+    def _stop_command(self) -> Command:
+        return Command(
+            v=0.0, omega=0.0, path=np.zeros((0, 2)), status=self._status.name, declared=self._declared
+        )
+
+    # -- planning ---------------------------------------------------------------------------------
+    def _should_replan(self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64]) -> bool:
+        if not self._planned:
+            return True
+        if obs.time - self._plan_time >= self.config.replan_period:
+            return True
+        if self._regime(self._fused) != self._plan_regime:  # type: ignore[arg-type]
+            return True
+        if self._changed_fraction(self._plan_grid, grid) >= self.config.map_change_fraction:
+            return True
+        if self._goal is not None and self._goal.status is MissionStatus.EXPLORE and len(self._path_xy):
+            if float(np.hypot(*(self._path_xy[-1] - pose[:2]))) < 0.5 * self.config.lookahead:
+                return True
+        return False
+
+    def _frontier_detector(
+        self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
+    ) -> Sequence[FrontierEdge]:
+        edges = detect_frontiers(grid, rooms, min_size)
+        ex = self._exhausted
+        if ex is None or ex.shape != grid.shape:
+            return list(edges)
+        out = []
+        for e in edges:
+            live = ~ex[e.cells[:, 0], e.cells[:, 1]]
+            if live.all():
+                out.append(e)
+            elif live.sum() >= min_size:
+                cells = e.cells[live]
+                out.append(
+                    FrontierEdge(
+                        cells=cells,
+                        centroid=cells.mean(axis=0),
+                        centroid_xy=grid.cell_to_world(cells).mean(axis=0),
+                        room_id=e.room_id,
+                    )
+                )
+        return out
+
+    def _goal_map(self) -> FusedMap:
+        fused = self._fused
+        assert fused is not None
+        if not self.unreachable_objects:
+            return fused
+        objs = tuple(o for o in fused.objects if o.id not in self.unreachable_objects)
+        return FusedMap(
+            grid=fused.grid, classes=fused.classes, objects=objs, rooms=fused.rooms, stamp=fused.stamp
+        )
+
+    def _mark_exhausted(self, grid: OccupancyGrid, cells: NDArray[np.bool_]) -> None:
+        if self._exhausted is None or self._exhausted.shape != grid.shape:
+            self._exhausted = np.zeros(grid.shape, bool)
+        self._exhausted |= cells
+
+    def _project(self, goal: Goal, factor: int, free: NDArray[np.bool_], res: float) -> tuple[Any, Any]:
+        """Target states and reward of the coarse planning grid (module docstring)."""
+        fp = _disk(self.config.reach / res)
+        term = ndimage.binary_dilation(goal.target_mask, structure=fp)
+        reward = ndimage.maximum_filter(np.asarray(goal.reward), footprint=fp, mode="constant", cval=0.0)
+        term_c = coarsen_mask(term, factor, rule="any") & free
+        reward_c = coarsen_values(reward, factor, how="max")[: free.shape[0], : free.shape[1]]
+        term_c = term_c[: free.shape[0], : free.shape[1]]
+        return reward_c, term_c
+
+    def _replan(
+        self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64], pose_cov: NDArray[np.float64]
+    ) -> None:
+        t0 = _time.perf_counter()
+        cfg = self.config
+        coarse, free = planning_grid(grid, cfg.robot_radius, cfg.planning_factor)
+        factor = round(coarse.resolution / grid.resolution)
+        if not free.any():
+            # Nowhere to go yet (the map is too small): turn in place to see more.
+            self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "no free planning cell")
+            return
+        for _attempt in range(_MAX_GOAL_ATTEMPTS):
+            goal = select_goal(
+                self._goal_map(),
+                self.target,
+                self.prior,
+                self.params,
+                pose_cov,
+                visibility_range=cfg.visibility_range,
+                frontier_detector=self._frontier_detector,
+                reward_builder=self._reward_builder,
+            )
+            self._goal = goal
+            if goal.status is MissionStatus.DONE:
+                obj = next(o for o in self._fused.objects if o.id == goal.object_id)  # type: ignore[union-attr]
+                self._declare((obj, goal.object_probability))
+                return
+            if goal.status is MissionStatus.FAILED:
+                self._status = MissionStatus.FAILED
+                self._record(obs, t0, 0.0, None, goal.reason)
+                return
+            reward_c, term_c = self._project(goal, factor, free, grid.resolution)
+            mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
+            s0 = mdp.state_of(coarse.world_to_cell(pose[:2])[0], snap=True)
+            at_goal = bool(mdp.terminal[s0])
+            if at_goal and goal.status is MissionStatus.EXPLORE:
+                # Standing at a frontier that is still there: it cannot be explored from here.
+                near = self._near_mask(grid, pose, cfg.exhausted_radius) & goal.target_mask
+                if not near.any():
+                    near = goal.target_mask
+                self._mark_exhausted(grid, near)
+                continue
+            if at_goal:  # in the visibility region: look at the object
+                self._status = goal.status
+                self._set_plan(
+                    goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "in the visibility region"
+                )
+                return
+            prev = (
+                self._solution
+                if (self._solution is not None and self._mdp is not None and self._mdp.shape == mdp.shape)
+                else None
+            )
+            ts = _time.perf_counter()
+            sol = solve(
+                mdp,
+                s0,
+                gamma=self.params.gamma,
+                method="lrtdp",
+                max_trials=cfg.max_trials,
+                time_budget=cfg.plan_time_budget,
+                value_init=prev,
+                rng=self._rng,
+            )
+            solve_time = _time.perf_counter() - ts
+            if sol.values[s0] <= 0.0:
+                # No reward reachable from here.
+                if goal.status is MissionStatus.REDUCE_UNCERTAINTY and goal.object_id is not None:
+                    self.unreachable_objects.add(goal.object_id)
+                else:
+                    self._mark_exhausted(grid, goal.target_mask)
+                self._record(obs, t0, solve_time, sol, "no reachable reward: " + goal.status.value)
+                continue
+            states = sol.path(mdp.cells[s0], cfg.path_max_len)
+            path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
+            self._status = goal.status
+            self._mdp = mdp
+            self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
+            return
+        # Every goal tried this cycle was set aside; turn in place and try again next cycle.
+        self._set_plan(
+            None,
+            None,
+            coarse,
+            np.zeros((0, 2)),
+            obs,
+            grid,
+            t0,
+            0.0,
+            f"no reachable goal in {_MAX_GOAL_ATTEMPTS} attempts; looking around",
+        )
+
+    def _near_mask(self, grid: OccupancyGrid, pose: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
+        h, w = grid.shape
+        rr, cc = np.mgrid[0:h, 0:w]
+        xy = grid.cell_to_world(np.column_stack((rr.ravel(), cc.ravel())))
+        d2 = ((xy - pose[:2]) ** 2).sum(axis=1).reshape(h, w)
+        return np.asarray(d2 <= radius * radius)
+
+    def _set_plan(
+        self,
+        goal: Goal | None,
+        sol: Solution | None,
+        coarse: OccupancyGrid,
+        path: NDArray[np.float64],
+        obs: Observation,
+        grid: OccupancyGrid,
+        t0: float,
+        solve_time: float,
+        reason: str,
+    ) -> None:
+        self._planned = True
+        if sol is not None:
+            self._solution = sol
+        if goal is not None:
+            self._goal = goal
+        self._coarse = coarse
+        self._path_xy = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        self._plan_time = obs.time
+        self._plan_grid = grid
+        self._plan_regime = self._regime(self._fused)  # type: ignore[arg-type]
+        self._record(obs, t0, solve_time, sol, reason)
+
+    def _record(
+        self, obs: Observation, t0: float, solve_time: float, sol: Solution | None, reason: str
+    ) -> None:
+        self.cycles.append(
+            PlanningCycle(
+                time=float(obs.time),
+                status=self._status.name,
+                wall_time=_time.perf_counter() - t0,
+                solve_time=solve_time,
+                n_states=0 if sol is None else int(sol.values.shape[0]),
+                n_backups=0 if sol is None else int(sol.n_backups),
+                converged=bool(sol is not None and sol.converged),
+                start_value=0.0 if sol is None else float(sol.values[sol.start]),
+                reason=reason,
+            )
+        )
+
+    # -- control ----------------------------------------------------------------------------------
+    def _control(self, pose: NDArray[np.float64]) -> tuple[float, float]:
+        cfg = self.config
+        x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
+        goal = self._goal
+        if self._status is MissionStatus.REDUCE_UNCERTAINTY and len(self._path_xy) == 0 and goal is not None:
+            obj = self._find_object(goal.object_id)
+            if obj is None:
+                return 0.0, 0.0
+            err = _wrap(math.atan2(obj.mean[1] - y, obj.mean[0] - x) - yaw)
+            return 0.0, float(np.clip(2.0 * err, -cfg.max_omega, cfg.max_omega))
+        path = self._path_xy
+        if len(path) == 0:
+            return 0.0, cfg.max_omega  # nothing to follow: turn in place and look around
+        d = np.hypot(path[:, 0] - x, path[:, 1] - y)
+        k = int(np.argmin(d))
+        ahead = np.flatnonzero(d[k:] >= cfg.lookahead)
+        tx, ty = path[k + ahead[0]] if ahead.size else path[-1]
+        dist = math.hypot(tx - x, ty - y)
+        if dist < 0.05:
+            return 0.0, 0.0
+        alpha = _wrap(math.atan2(ty - y, tx - x) - yaw)
+        if abs(alpha) > math.pi / 3:
+            return 0.0, math.copysign(cfg.max_omega, alpha)
+        v = min(cfg.max_v, dist) * max(math.cos(alpha), 0.0)
+        omega = 2.0 * cfg.max_v * math.sin(alpha) / max(dist, 1e-6)
+        omega = float(np.clip(omega, -cfg.max_omega, cfg.max_omega))
+        # Keep the turning radius the controller asked for when omega saturates.
+        if abs(omega) >= cfg.max_omega and abs(math.sin(alpha)) > 1e-9:
+            v = min(v, cfg.max_omega * dist / (2.0 * abs(math.sin(alpha))))
+        return float(v), omega
+
+    def _find_object(self, object_id: int | None) -> Any:
+        if object_id is None or self._fused is None:
+            return None
+        return next((o for o in self._fused.objects if o.id == object_id), None)
+
+
+class FrontierBaseline(SearchAgent):
+    """Nearest-frontier exploration with the same interface: the comparison baseline.
+
+    Every frontier cell pays reward 1 (no semantic prior, no edge sizes, no position
+    Gaussian), so the discounted planner heads for the nearest frontier; no uncertainty
+    reduction. It stops (DONE) when some object's target probability passes
+    ``1 - epsilon``, as the full method does.
+    """
+
+    def __init__(self, target: str, classes: Sequence[str], **kwargs: Any) -> None:
+        params = kwargs.pop("params", None) or SearchParams()
+        params = replace(params, use_semantic_prior=False, use_uncertainty_reduction=False)
+        if kwargs.get("prior") is None:
+            from semsearch.prior import SemanticPrior
+
+            kwargs["prior"] = SemanticPrior.uniform()
+        super().__init__(target, classes, params=params, **kwargs)
+
+    @staticmethod
+    def _reward_builder(
+        weights: NDArray[np.float64], cov_xy: NDArray[np.float64], resolution: float
+    ) -> NDArray[np.float64]:
+        return (np.asarray(weights) > 0).astype(np.float64)

@@ -61,9 +61,9 @@ from semsearch.mapping import (
     track_rooms,
 )
 from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers
+from semsearch.mapping.visibility import visibility_region
 from semsearch.params import SearchParams
 from semsearch.planning.goals import (
-    DEFAULT_VISIBILITY_RANGE,
     Goal,
     MissionStatus,
     object_target_probabilities,
@@ -93,7 +93,11 @@ class AgentConfig:
     Parameters
     ----------
     robot_radius : float
-        [m]; obstacles are inflated by it. Default 0.18 (the simulator's robot).
+        [m]; obstacles are inflated by it plus ``clearance``. Default 0.18 (the simulator's
+        robot).
+    clearance : float
+        Safety margin added to the robot radius when inflating obstacles [m], >= 0: the
+        pose belief is never exact.
     max_v, max_omega : float
         Speed limits [m/s], [rad/s]; defaults 0.2 and 0.4, the authors' robot.
     planning_factor : int or None
@@ -115,13 +119,19 @@ class AgentConfig:
     path_max_len : int
         Longest path handed to the controller [planning cells].
     visibility_range : (float, float)
-        ``(d_min, d_max)`` of the visibility region [m]; match your detector's range.
+        ``(d_min, d_max)`` of the visibility region [m]. Keep it inside your detector's
+        range (default 0.1-4.5 m for a 0.1-5 m detector): the agent declares an object only
+        from within it, and a margin keeps pose error from putting the robot outside the
+        true region.
     exhausted_radius : float
         Frontier cells within this distance of the robot are marked exhausted when the
         robot stands at a frontier that persists [m].
+    stuck_time : float
+        Driving this long without moving 2 cm triggers a back-off [s].
     """
 
     robot_radius: float = 0.18
+    clearance: float = 0.05
     max_v: float = 0.2
     max_omega: float = 0.4
     planning_factor: int | None = None
@@ -132,16 +142,20 @@ class AgentConfig:
     max_trials: int = 3000
     plan_time_budget: float | None = None
     path_max_len: int = 600
-    visibility_range: tuple[float, float] = DEFAULT_VISIBILITY_RANGE
+    visibility_range: tuple[float, float] = (0.1, 4.5)
     exhausted_radius: float = 1.0
+    stuck_time: float = 3.0
 
     def __post_init__(self) -> None:
         check_positive("robot_radius", self.robot_radius, "m")
+        if not (math.isfinite(float(self.clearance)) and float(self.clearance) >= 0.0):
+            raise ValueError(f"clearance must be finite and >= 0 [m], got {self.clearance!r}")
         check_positive("max_v", self.max_v, "m/s")
         check_positive("max_omega", self.max_omega, "rad/s")
         check_positive("lookahead", self.lookahead, "m")
         check_positive("replan_period", self.replan_period, "s")
         check_positive("exhausted_radius", self.exhausted_radius, "m")
+        check_positive("stuck_time", self.stuck_time, "s")
         if self.goal_reach is not None:
             check_positive("goal_reach", self.goal_reach, "m")
         if not (0.0 < float(self.map_change_fraction) <= 1.0):
@@ -161,7 +175,8 @@ class AgentConfig:
         lo, hi = (float(v) for v in self.visibility_range)
         if not (0.0 <= lo < hi and math.isfinite(hi)):
             raise ValueError(
-                f"visibility_range must be (d_min, d_max) with 0 <= d_min < d_max, got {self.visibility_range!r}"
+                "visibility_range must be (d_min, d_max) with 0 <= d_min < d_max, "
+                f"got {self.visibility_range!r}"
             )
 
     @property
@@ -302,6 +317,13 @@ class SearchAgent:
         self._declared: Declaration | None = None
         self._exhausted: NDArray[np.bool_] | None = None
         self.unreachable_objects: set[int] = set()
+        self._seen_now: set[int] = set()
+        self._pose = np.zeros(3)
+        self._history: list[tuple[float, NDArray[np.float64], float]] = []
+        self._recovery_until = -math.inf
+        self._approach = False
+        #: How often the robot backed off after driving without moving.
+        self.n_recoveries = 0
         self.cycles: list[PlanningCycle] = []
 
     # -- public state ------------------------------------------------------------------------
@@ -346,7 +368,9 @@ class SearchAgent:
         grid: OccupancyGrid = obs.grid
         pose = np.asarray(obs.pose_mean, dtype=np.float64)
         pose_cov = np.asarray(obs.pose_cov, dtype=np.float64)
-        self._objects.update(list(obs.detections), pose, pose_cov, obs.time)
+        self._pose = pose
+        change = self._objects.update(list(obs.detections), pose, pose_cov, obs.time)
+        self._seen_now = {i for i in change.assignment if i >= 0}
         rooms = self._update_rooms(grid)
         self._fused = FusedMap.fuse(
             grid, self._objects.objects, rooms, classes=self._objects.classes, stamp=obs.time
@@ -360,7 +384,10 @@ class SearchAgent:
             self._replan(obs, grid, pose, pose_cov)
             if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
                 return self._stop_command()
-        v, w = self._control(pose)
+        v, w = self._recover(obs.time, pose)
+        if v is None:
+            v, w = self._control(pose)
+        self._history.append((float(obs.time), pose.copy(), v))
         return Command(v=v, omega=w, path=self._path_xy, status=self._status.name)
 
     @staticmethod
@@ -404,13 +431,27 @@ class SearchAgent:
         return object_target_probabilities(fused, self.target, self.prior)
 
     def _check_done(self, fused: FusedMap) -> Any:
+        """The object to declare: target probability > 1 - epsilon *and* seen in this frame.
+
+        Seen now means the robot stands where it detects the object (in its visibility
+        region, for a detector whose range matches ``visibility_range``); an object known
+        only from an earlier mission's map must be looked at again first.
+        """
         probs = self._target_probs(fused)
         if probs.size == 0:
             return None
-        i = int(np.argmax(probs))
-        if probs[i] > 1.0 - self.params.epsilon:
-            return fused.objects[i], float(probs[i])
+        for i in np.argsort(-probs, kind="stable"):
+            if probs[i] <= 1.0 - self.params.epsilon:
+                break
+            obj = fused.objects[int(i)]
+            if obj.id in self._seen_now and self._in_range(obj):
+                return obj, float(probs[i])
         return None
+
+    def _in_range(self, obj: Any) -> bool:
+        d_min, d_max = self.config.visibility_range
+        dist = float(np.hypot(*(np.asarray(obj.mean) - self._pose[:2])))
+        return d_min <= dist <= d_max
 
     def _regime(self, fused: FusedMap) -> str:
         """EXPLORE or REDUCE_UNCERTAINTY by the thresholds alone (no frontier work)."""
@@ -502,8 +543,8 @@ class SearchAgent:
     ) -> None:
         t0 = _time.perf_counter()
         cfg = self.config
-        coarse, free = planning_grid(grid, cfg.robot_radius, cfg.planning_factor)
-        factor = round(coarse.resolution / grid.resolution)
+        factor = cfg.planning_factor or max(1, round(cfg.robot_radius / grid.resolution))
+        coarse, free = planning_grid(grid, cfg.robot_radius + cfg.clearance, factor)
         if not free.any():
             # Nowhere to go yet (the map is too small): turn in place to see more.
             self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "no free planning cell")
@@ -522,8 +563,12 @@ class SearchAgent:
             self._goal = goal
             if goal.status is MissionStatus.DONE:
                 obj = next(o for o in self._fused.objects if o.id == goal.object_id)  # type: ignore[union-attr]
-                self._declare((obj, goal.object_probability))
-                return
+                if obj.id in self._seen_now and self._in_range(obj):
+                    self._declare((obj, goal.object_probability))
+                    return
+                # Confident but not in view (a map from an earlier mission): go and look.
+                goal = self._look_again(goal, obj, grid, pose_cov)
+                self._goal = goal
             if goal.status is MissionStatus.FAILED:
                 self._status = MissionStatus.FAILED
                 self._record(obs, t0, 0.0, None, goal.reason)
@@ -589,6 +634,24 @@ class SearchAgent:
             f"no reachable goal in {_MAX_GOAL_ATTEMPTS} attempts; looking around",
         )
 
+    def _look_again(self, goal: Goal, obj: Any, grid: OccupancyGrid, pose_cov: NDArray[np.float64]) -> Goal:
+        """REDUCE_UNCERTAINTY of a confident object that is not in view."""
+        d_min, d_max = self.config.visibility_range
+        region = visibility_region(grid, obj.mean, d_min, d_max)
+        yaw = grid.origin[2]
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, s], [-s, c]])
+        cov_xy = rot @ np.asarray(pose_cov)[:2, :2] @ rot.T
+        reward = self._reward_builder(region.astype(np.float64), cov_xy, grid.resolution)
+        return Goal(
+            status=MissionStatus.REDUCE_UNCERTAINTY,
+            object_id=obj.id,
+            object_probability=goal.object_probability,
+            target_mask=region,
+            reward=reward,
+            reason=f"object {obj.id} is the target with p = {goal.object_probability:.4g} but not in view",
+        )
+
     def _near_mask(self, grid: OccupancyGrid, pose: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
         h, w = grid.shape
         rr, cc = np.mgrid[0:h, 0:w]
@@ -615,6 +678,7 @@ class SearchAgent:
             self._goal = goal
         self._coarse = coarse
         self._path_xy = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        self._approach = True
         self._plan_time = obs.time
         self._plan_grid = grid
         self._plan_regime = self._regime(self._fused)  # type: ignore[arg-type]
@@ -652,15 +716,22 @@ class SearchAgent:
         if len(path) == 0:
             return 0.0, cfg.max_omega  # nothing to follow: turn in place and look around
         d = np.hypot(path[:, 0] - x, path[:, 1] - y)
-        k = int(np.argmin(d))
-        ahead = np.flatnonzero(d[k:] >= cfg.lookahead)
-        tx, ty = path[k + ahead[0]] if ahead.size else path[-1]
+        cell = self._coarse.resolution if self._coarse is not None else cfg.lookahead
+        if self._approach and d[0] > 0.5 * cell:
+            # Off the planning states (too near an obstacle): first go to the state the plan
+            # starts from, which is the nearest safe one, turning before driving.
+            tx, ty = path[0]
+        else:
+            self._approach = False
+            k = int(np.argmin(d))
+            ahead = np.flatnonzero(d[k:] >= cfg.lookahead)
+            tx, ty = path[k + ahead[0]] if ahead.size else path[-1]
         dist = math.hypot(tx - x, ty - y)
         if dist < 0.05:
             return 0.0, 0.0
         alpha = _wrap(math.atan2(ty - y, tx - x) - yaw)
-        if abs(alpha) > math.pi / 3:
-            return 0.0, math.copysign(cfg.max_omega, alpha)
+        if abs(alpha) > (math.pi / 8 if self._approach else math.pi / 3):
+            return 0.0, math.copysign(min(cfg.max_omega, 2.0 * abs(alpha)), alpha)
         v = min(cfg.max_v, dist) * max(math.cos(alpha), 0.0)
         omega = 2.0 * cfg.max_v * math.sin(alpha) / max(dist, 1e-6)
         omega = float(np.clip(omega, -cfg.max_omega, cfg.max_omega))
@@ -668,6 +739,31 @@ class SearchAgent:
         if abs(omega) >= cfg.max_omega and abs(math.sin(alpha)) > 1e-9:
             v = min(v, cfg.max_omega * dist / (2.0 * abs(math.sin(alpha))))
         return float(v), omega
+
+    def _recover(self, now: float, pose: NDArray[np.float64]) -> tuple[Any, float]:
+        """Back off when driving has not moved the robot (it is pressed against something).
+
+        The agent sees no collision signal, only its pose belief: when over the last
+        ``stuck_time`` it commanded forward motion most of the time and moved less than
+        2 cm, it reverses for ``stuck_time / 2`` and then replans.
+        """
+        cfg = self.config
+        if now < self._recovery_until:
+            return -0.5 * cfg.max_v, 0.0
+        if self._recovery_until > -math.inf:
+            self._recovery_until = -math.inf
+            self._planned = False  # replan from where the back-off left us
+            self._history.clear()
+        hist = [h for h in self._history if now - h[0] <= cfg.stuck_time]
+        self._history = hist
+        if len(hist) >= 10 and now - hist[0][0] >= 0.9 * cfg.stuck_time:
+            driving = sum(1 for h in hist if h[2] > 0.02) >= 0.8 * len(hist)
+            moved = max(float(np.hypot(*(h[1][:2] - pose[:2]))) for h in hist)
+            if driving and moved < 0.02:
+                self._recovery_until = now + 0.5 * cfg.stuck_time
+                self.n_recoveries += 1
+                return -0.5 * cfg.max_v, 0.0
+        return None, 0.0
 
     def _find_object(self, object_id: int | None) -> Any:
         if object_id is None or self._fused is None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from semsearch.mapping.detector import CONFIDENCE_FLOOR, DirichletDetectorModel, normalise_confidences
+from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, detect_frontiers_canny, frontier_mask
 from semsearch.mapping.fused import FusedMap
 from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from semsearch.mapping.io import load_image_map, load_map, save_map
@@ -27,6 +28,7 @@ from semsearch.mapping.rooms import (
     segment_rooms,
     track_rooms,
 )
+from semsearch.mapping.visibility import default_n_rays, visibility_region
 
 __all__ = [
     "CONFIDENCE_FLOOR",
@@ -38,6 +40,7 @@ __all__ = [
     "ROOM_METHODS",
     "UNKNOWN",
     "DirichletDetectorModel",
+    "FrontierEdge",
     "FusedMap",
     "MapObject",
     "ObjectMap",
@@ -46,6 +49,10 @@ __all__ = [
     "RoomTrack",
     "associate",
     "cast_rays",
+    "default_n_rays",
+    "detect_frontiers",
+    "detect_frontiers_canny",
+    "frontier_mask",
     "gt_labels_from_image",
     "init_object_position",
     "integrate_scan",
@@ -60,4 +67,5 @@ __all__ = [
     "segment_rooms",
     "track_rooms",
     "update_object_position",
+    "visibility_region",
 ]

@@ -68,6 +68,30 @@ _DEFAULT_FILE = "procthor_prior.json"
 _CACHE_MAX = 1 << 16
 
 
+def _tree_elimination_order(net: RoomTypeNetwork, keep: set[str]) -> list[str]:
+    """Leaves first, ties by name: on a tree no factor grows beyond two variables.
+
+    pgmpy's "greedy" order breaks ties by set iteration order, which follows Python's
+    per-process string hashing: the same query then differs in its last bits between
+    processes. This order is a function of the network alone, so results are identical
+    across processes.
+    """
+    nbrs: dict[str, set[str]] = {c: set() for c in net.classes}
+    for a, b in net.edges:
+        nbrs[a].add(b)
+        nbrs[b].add(a)
+    todo = {c for c in net.classes if c not in keep}
+    order: list[str] = []
+    while todo:
+        c = min(todo, key=lambda v: (len(nbrs[v]), v))
+        for n in nbrs[c]:
+            nbrs[n].discard(c)
+            nbrs[n].update(m for m in nbrs[c] if m != n)
+        todo.discard(c)
+        order.append(c)
+    return order
+
+
 def _import_pgmpy() -> tuple[Any, Any, Any]:
     """pgmpy's model, CPD and inference classes (imported on first use)."""
     with warnings.catch_warnings():
@@ -960,7 +984,8 @@ class SemanticPrior:
         if p is None:
             _, ve = self._engine(room_type)
             ev = {c: 1 for c in sorted(key[2])}
-            phi = ve.query([target], evidence=ev, show_progress=False, elimination_order="greedy")
+            order = _tree_elimination_order(self._networks[room_type], {target, *ev})
+            phi = ve.query([target], evidence=ev, show_progress=False, elimination_order=order)
             p = float(phi.values[phi.name_to_no[target][1]])
             if len(self._infer_cache) >= _CACHE_MAX:
                 self._infer_cache.clear()

@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     centres = ndimage.center_of_mass(np.ones_like(labels), labels, ids)
     for rid, (r, c) in zip(ids, centres):
         area = float((labels == rid).sum()) * grid.resolution**2
-        x, y = grid.cell_to_world(np.array([[int(round(r)), int(round(c))]]))[0]
+        x, y = grid.cell_to_world(np.array([[round(r), round(c)]]))[0]
         print(f"{rid:>5} {area:>11.1f} {x:>13.2f} {y:>13.2f}")
 
     gt_path = path.with_name(path.stem + "_gt_segmentation.png")

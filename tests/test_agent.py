@@ -144,3 +144,4 @@ def test_bad_input():
 
 def test_observation_type_is_the_core_one():
     assert Observation.__module__ == "semsearch.types"
+

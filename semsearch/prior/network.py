@@ -45,7 +45,6 @@ from semsearch.prior.cooccurrence import (
 )
 
 if TYPE_CHECKING:
-    from pgmpy.inference import VariableElimination
     from pgmpy.models import DiscreteBayesianNetwork
 
 __all__ = [
@@ -66,30 +65,6 @@ FORMAT = "semsearch.prior/1"
 DEFAULT_ROOM_TYPES = ("Bathroom", "Bedroom", "Kitchen", "LivingRoom")
 _DEFAULT_FILE = "procthor_prior.json"
 _CACHE_MAX = 1 << 16
-
-
-def _tree_elimination_order(net: RoomTypeNetwork, keep: set[str]) -> list[str]:
-    """Leaves first, ties by name: on a tree no factor grows beyond two variables.
-
-    pgmpy's "greedy" order breaks ties by set iteration order, which follows Python's
-    per-process string hashing: the same query then differs in its last bits between
-    processes. This order is a function of the network alone, so results are identical
-    across processes.
-    """
-    nbrs: dict[str, set[str]] = {c: set() for c in net.classes}
-    for a, b in net.edges:
-        nbrs[a].add(b)
-        nbrs[b].add(a)
-    todo = {c for c in net.classes if c not in keep}
-    order: list[str] = []
-    while todo:
-        c = min(todo, key=lambda v: (len(nbrs[v]), v))
-        for n in nbrs[c]:
-            nbrs[n].discard(c)
-            nbrs[n].update(m for m in nbrs[c] if m != n)
-        todo.discard(c)
-        order.append(c)
-    return order
 
 
 def _import_pgmpy() -> tuple[Any, Any, Any]:
@@ -346,6 +321,37 @@ class RoomTypeNetwork:
                     out[c] = float(cpd[1, 0] * (1.0 - q) + cpd[1, 1] * q)
             self._marginals.update(out)
         return dict(self._marginals)
+
+    def conditional(self, target: str, evidence: Iterable[str]) -> float:
+        """``P(target present | every class of evidence present)``, exactly.
+
+        Sum-product on the tree (one pass from the leaves to the root), in a fixed order,
+        so the result is bit-identical in every process. pgmpy's ``VariableElimination``
+        gives the same value up to rounding (tested), but its factor sets iterate in
+        memory-address order, so its last bits change from run to run.
+        """
+        idx = self._index
+        lam = np.ones((len(self.classes), 2))
+        for c in evidence:
+            lam[idx[c], 0] = 0.0
+        t = idx[target]
+        lam_t = lam[t].copy()
+        out = []
+        for clamp in (np.array([0.0, 1.0]), np.array([1.0, 1.0])):
+            lam[t] = lam_t * clamp
+            up = lam.copy()
+            for i in range(len(self.classes) - 1, -1, -1):  # children come after parents
+                par = self.parents[i]
+                if par is None:
+                    continue
+                cpd = self.cpd(self.classes[i])  # cpd[x_child, x_parent]
+                up[idx[par]] *= up[i] @ cpd
+            roots = [i for i, par in enumerate(self.parents) if par is None]
+            z = 1.0
+            for r in roots:
+                z *= float(up[r] @ self.cpd(self.classes[r]))
+            out.append(z)
+        return out[0] / out[1] if out[1] > 0.0 else 0.0
 
     def to_pgmpy(self) -> DiscreteBayesianNetwork:
         """A new pgmpy ``DiscreteBayesianNetwork`` with ``TabularCPD``\\ s (states 0, 1)."""
@@ -656,9 +662,9 @@ class SemanticPrior:
     __slots__ = (
         "_aliases",
         "_cache",
-        "_engines",
         "_infer_cache",
         "_lookup",
+        "_models",
         "_networks",
         "_norm_vocab",
         "_post_cache",
@@ -701,7 +707,7 @@ class SemanticPrior:
             check_class_name(f"aliases[{key!r}]", value)
             self._aliases[normalise_name(key)] = value
         self._lookup: dict[str, str | None] = {}
-        self._engines: dict[str, tuple[Any, Any]] = {}
+        self._models: dict[str, Any] = {}
         self._cache: dict[tuple[Any, frozenset[Any]], float] = {}
         self._post_cache: dict[frozenset[Any], dict[str, float]] = {}
         self._infer_cache: dict[tuple[str, str, frozenset[str]], float] = {}
@@ -897,16 +903,11 @@ class SemanticPrior:
         >>> sorted(prior.network("Kitchen").nodes())
         ['Fridge', 'Sink']
         """
-        return self._engine(self.room_network(room_type).room_type)[0]
-
-    def _engine(self, room_type: str) -> tuple[Any, VariableElimination]:
-        engine = self._engines.get(room_type)
-        if engine is None:
-            _, _, ve_cls = _import_pgmpy()
-            model = self._networks[room_type].to_pgmpy()
-            engine = (model, ve_cls(model))
-            self._engines[room_type] = engine
-        return engine
+        rt = self.room_network(room_type).room_type
+        model = self._models.get(rt)
+        if model is None:
+            model = self._models[rt] = self._networks[rt].to_pgmpy()
+        return model
 
     def canonical_class(self, name: str) -> str:
         """The knowledge-base class that ``name`` stands for.
@@ -982,11 +983,7 @@ class SemanticPrior:
         key = (room_type, target, frozenset(evidence))
         p = self._infer_cache.get(key)
         if p is None:
-            _, ve = self._engine(room_type)
-            ev = {c: 1 for c in sorted(key[2])}
-            order = _tree_elimination_order(self._networks[room_type], {target, *ev})
-            phi = ve.query([target], evidence=ev, show_progress=False, elimination_order=order)
-            p = float(phi.values[phi.name_to_no[target][1]])
+            p = self._networks[room_type].conditional(target, key[2])
             if len(self._infer_cache) >= _CACHE_MAX:
                 self._infer_cache.clear()
             self._infer_cache[key] = p
@@ -1024,7 +1021,7 @@ class SemanticPrior:
         float
             In [0, 1]. The max over the networks ``B_i`` that contain the target and at
             least one evidence class of ``P(target | E_i restricted to the network)``, by
-            exact inference (pgmpy variable elimination); if ``B_i`` is empty, the
+            exact inference (sum-product on the tree, equal to pgmpy variable elimination); if ``B_i`` is empty, the
             target's :meth:`presence_probability`; 1 if the target is itself in ``E_i``.
 
         Raises

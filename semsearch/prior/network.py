@@ -1022,7 +1022,8 @@ class SemanticPrior:
             In [0, 1]. The max over the networks ``B_i`` that contain the target and at
             least one evidence class of ``P(target | E_i restricted to the network)``, by
             exact inference (sum-product on the tree, equal to pgmpy variable
-            elimination); if ``B_i`` is empty, the target's :meth:`presence_probability`; 1 if the target is itself in ``E_i``.
+            elimination); if ``B_i`` is empty, the target's :meth:`presence_probability`;
+            1 if the target is itself in ``E_i``.
 
         Raises
         ------

@@ -43,10 +43,13 @@ def timings(n_queries: int, seed: int) -> None:
     prior = SemanticPrior.default()
     t_load = time.perf_counter() - t0
     t0 = time.perf_counter()
-    prior.target_probability("Towel", {"Toilet"})  # imports pgmpy, builds that network
+    prior.target_probability("Towel", {"Toilet"})  # the first exact query (no pgmpy needed)
     t_first = time.perf_counter() - t0
-    for rt in prior.room_types:
-        prior.network(rt)
+    t0 = time.perf_counter()
+    from pgmpy.inference import VariableElimination
+
+    engines = {rt: VariableElimination(prior.network(rt)) for rt in prior.room_types}
+    t_pgmpy = time.perf_counter() - t0
     houses = _houses()
     if houses is not None:
         pools = [sorted(c for c in classes if c in prior.classes)
@@ -70,6 +73,17 @@ def timings(n_queries: int, seed: int) -> None:
         uncached.append(time.perf_counter() - t0)
     for target, evidence in queries:
         prior.target_probability(target, evidence)
+    # The same exact queries through pgmpy's VariableElimination, per network that holds
+    # the target and some evidence (what target_probability maxes over).
+    via_pgmpy = []
+    for target, evidence in queries[: max(1, n_queries // 4)]:
+        t0 = time.perf_counter()
+        for rt in prior.room_types:
+            net = prior.room_network(rt)
+            inside = sorted(c for c in evidence if c in net)
+            if target in net and inside and target not in inside:
+                engines[rt].query([target], evidence={c: 1 for c in inside}, show_progress=False)
+        via_pgmpy.append(time.perf_counter() - t0)
     cached = []
     for target, evidence in queries:
         t0 = time.perf_counter()
@@ -92,10 +106,13 @@ def timings(n_queries: int, seed: int) -> None:
     med_c = statistics.median(cached)
     print(f"default prior: {prior!r}")
     print(f"load from JSON (no pgmpy)          : {t_load * 1e3:9.2f} ms")
-    print(f"first query (pgmpy import + build) : {t_first * 1e3:9.2f} ms")
+    print(f"first query                        : {t_first * 1e3:9.2f} ms")
+    print(f"pgmpy import + build 4 networks    : {t_pgmpy * 1e3:9.2f} ms")
     print(f"uncached target_probability, median: {med_u * 1e3:9.3f} ms "
           f"(p90 {np.percentile(uncached, 90) * 1e3:.3f} ms, max {max(uncached) * 1e3:.3f} ms, "
           f"{len(uncached)} queries)")
+    print(f"same queries by pgmpy VE, median   : {statistics.median(via_pgmpy) * 1e3:9.3f} ms "
+          f"({len(via_pgmpy)} queries)")
     print(f"cached, frozenset evidence, median : {med_c * 1e6:9.3f} us")
     print(f"cached, fresh set evidence, median : {statistics.median(cached_set) * 1e6:9.3f} us")
     print(f"uncached / cached                  : {med_u / med_c:9.0f} x")

@@ -109,6 +109,9 @@ class AgentConfig:
         F [m]; default ``robot_radius + 0.15``.
     replan_period : float
         Replan at least this often [s of observation time].
+    min_replan_interval : float
+        Map changes and a used-up path trigger a replan at most this often [s]; a change
+        of goal regime (EXPLORE / REDUCE_UNCERTAINTY) replans at once.
     map_change_fraction : float
         Replan (and re-segment rooms) when this fraction of the grid's cells changed
         value since the last time, in (0, 1].
@@ -138,6 +141,7 @@ class AgentConfig:
     lookahead: float = 0.45
     goal_reach: float | None = None
     replan_period: float = 5.0
+    min_replan_interval: float = 1.0
     map_change_fraction: float = 0.01
     max_trials: int = 3000
     plan_time_budget: float | None = None
@@ -154,6 +158,10 @@ class AgentConfig:
         check_positive("max_omega", self.max_omega, "rad/s")
         check_positive("lookahead", self.lookahead, "m")
         check_positive("replan_period", self.replan_period, "s")
+        if not (math.isfinite(float(self.min_replan_interval)) and float(self.min_replan_interval) >= 0.0):
+            raise ValueError(
+                f"min_replan_interval must be finite and >= 0 [s], got {self.min_replan_interval!r}"
+            )
         check_positive("exhausted_radius", self.exhausted_radius, "m")
         check_positive("stuck_time", self.stuck_time, "s")
         if self.goal_reach is not None:
@@ -478,10 +486,13 @@ class SearchAgent:
     def _should_replan(self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64]) -> bool:
         if not self._planned:
             return True
-        if obs.time - self._plan_time >= self.config.replan_period:
+        since = obs.time - self._plan_time
+        if since >= self.config.replan_period:
             return True
         if self._regime(self._fused) != self._plan_regime:  # type: ignore[arg-type]
             return True
+        if since < self.config.min_replan_interval:
+            return False
         if self._changed_fraction(self._plan_grid, grid) >= self.config.map_change_fraction:
             return True
         if self._goal is not None and self._goal.status is MissionStatus.EXPLORE and len(self._path_xy):

@@ -151,16 +151,22 @@ def real_map_free(name: str) -> tuple[NDArray[np.bool_], Any] | None:
 
 # -- peers -------------------------------------------------------------------------------
 
-def tensor_to_csr(mdp: GridMDP) -> tuple[list[sparse.csr_matrix], NDArray[np.float64]]:
-    """pymdptoolbox inputs in O(S): P[a] (S, S) CSR, R (S, A) expected arrival reward.
-
-    Terminal states become absorbing with reward 0 (their value is 0)."""
+def _absorbing(mdp: GridMDP) -> tuple[int, Any, Any, Any]:
+    """``(n, terminal, next_state, prob)`` copies with every terminal state made absorbing."""
     n = mdp.n_states
     term = np.asarray(mdp.terminal)
     ns = np.array(mdp.next_state)
     pr = np.array(mdp.prob)
     ns[term] = np.arange(n)[term, None, None]
     pr[term] = [1.0, 0.0, 0.0]
+    return n, term, ns, pr
+
+
+def tensor_to_csr(mdp: GridMDP) -> tuple[list[sparse.csr_matrix], NDArray[np.float64]]:
+    """pymdptoolbox inputs in O(S): P[a] (S, S) CSR, R (S, A) expected arrival reward.
+
+    Terminal states become absorbing with reward 0 (their value is 0)."""
+    n, term, ns, pr = _absorbing(mdp)
     rows = np.repeat(np.arange(n), 3)
     P = [sparse.csr_matrix((pr[:, a, :].ravel(), (rows, ns[:, a, :].ravel())), shape=(n, n))
          for a in range(8)]
@@ -171,12 +177,7 @@ def tensor_to_csr(mdp: GridMDP) -> tuple[list[sparse.csr_matrix], NDArray[np.flo
 
 def tensor_to_sa(mdp: GridMDP) -> tuple[Any, ...]:
     """QuantEcon's sparse state-action form, duplicate actions of a state removed."""
-    n = mdp.n_states
-    term = np.asarray(mdp.terminal)
-    ns = np.array(mdp.next_state)
-    pr = np.array(mdp.prob)
-    ns[term] = np.arange(n)[term, None, None]
-    pr[term] = [1.0, 0.0, 0.0]
+    n, term, ns, pr = _absorbing(mdp)
     key = np.stack([np.repeat(np.arange(n), 8), ns[:, :, 0].ravel(),
                     np.minimum(ns[:, :, 1], ns[:, :, 2]).ravel(),
                     np.maximum(ns[:, :, 1], ns[:, :, 2]).ravel()], axis=1)

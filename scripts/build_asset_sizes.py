@@ -35,31 +35,16 @@ import sys
 from pathlib import Path
 
 from semsearch._io import atomic_write
+from semsearch.prior.procthor import ANNOTATION_KEYS, _inside  # the prior's reader's own
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_DATA = ROOT.parent / "shared" / "data" / "procthor"
 DEFAULT_OUT = ROOT / "semsearch" / "sim" / "data" / "procthor_assets.json"
-ROOM_KEYS = {
-    "Bathroom": "inBathrooms",
-    "Bedroom": "inBedrooms",
-    "Kitchen": "inKitchens",
-    "LivingRoom": "inLivingRooms",
-}
+ROOM_KEYS = ANNOTATION_KEYS
 
 
 def _r(v: float, step: float = 1e-3) -> float:
     return round(round(float(v) / step) * step, 6)
-
-
-def _inside(x: float, z: float, poly: list[dict[str, float]]) -> bool:
-    hit = False
-    n = len(poly)
-    for i in range(n):
-        x0, z0 = poly[i]["x"], poly[i]["z"]
-        x1, z1 = poly[(i + 1) % n]["x"], poly[(i + 1) % n]["z"]
-        if (z0 > z) != (z1 > z) and x < x0 + (z - z0) * (x1 - x0) / (z1 - z0):
-            hit = not hit
-    return hit
 
 
 def build(data_dir: Path) -> dict:

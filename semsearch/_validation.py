@@ -12,6 +12,7 @@ __all__ = [
     "as_float_array",
     "check_covariance",
     "check_finite_scalar",
+    "check_nonnegative",
     "check_positive",
     "check_probability",
     "check_rng",
@@ -40,6 +41,15 @@ def check_positive(name: str, value: Any, unit: str = "") -> float:
     if out <= 0.0:
         suffix = f" [{unit}]" if unit else ""
         raise ValueError(f"{name} must be > 0{suffix}, got {out!r}")
+    return out
+
+
+def check_nonnegative(name: str, value: Any, unit: str = "") -> float:
+    """Return ``value`` as a float, or raise unless it is finite and >= 0."""
+    out = check_finite_scalar(name, value)
+    if out < 0.0:
+        suffix = f" [{unit}]" if unit else ""
+        raise ValueError(f"{name} must be finite and >= 0{suffix}, got {out!r}")
     return out
 
 

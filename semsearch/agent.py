@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from semsearch._validation import _short, check_positive, check_rng
+from semsearch._validation import _short, check_nonnegative, check_positive, check_rng
 from semsearch.mapping import (
     DirichletDetectorModel,
     FusedMap,
@@ -66,6 +66,7 @@ from semsearch.params import SearchParams
 from semsearch.planning.goals import (
     Goal,
     MissionStatus,
+    _grid_cov,
     object_target_probabilities,
     select_goal,
 )
@@ -151,21 +152,21 @@ class AgentConfig:
     stuck_time: float = 3.0
 
     def __post_init__(self) -> None:
-        check_positive("robot_radius", self.robot_radius, "m")
-        if not (math.isfinite(float(self.clearance)) and float(self.clearance) >= 0.0):
-            raise ValueError(f"clearance must be finite and >= 0 [m], got {self.clearance!r}")
-        check_positive("max_v", self.max_v, "m/s")
-        check_positive("max_omega", self.max_omega, "rad/s")
-        check_positive("lookahead", self.lookahead, "m")
-        check_positive("replan_period", self.replan_period, "s")
-        if not (math.isfinite(float(self.min_replan_interval)) and float(self.min_replan_interval) >= 0.0):
-            raise ValueError(
-                f"min_replan_interval must be finite and >= 0 [s], got {self.min_replan_interval!r}"
-            )
-        check_positive("exhausted_radius", self.exhausted_radius, "m")
-        check_positive("stuck_time", self.stuck_time, "s")
-        if self.goal_reach is not None:
-            check_positive("goal_reach", self.goal_reach, "m")
+        for name, unit in (
+            ("robot_radius", "m"),
+            ("max_v", "m/s"),
+            ("max_omega", "rad/s"),
+            ("lookahead", "m"),
+            ("replan_period", "s"),
+            ("exhausted_radius", "m"),
+            ("stuck_time", "s"),
+        ):
+            check_positive(name, getattr(self, name), unit)
+        check_nonnegative("clearance", self.clearance, "m")
+        check_nonnegative("min_replan_interval", self.min_replan_interval, "s")
+        for name, unit in (("goal_reach", "m"), ("plan_time_budget", "s")):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name), unit)
         if not (0.0 < float(self.map_change_fraction) <= 1.0):
             raise ValueError(f"map_change_fraction must lie in (0, 1], got {self.map_change_fraction!r}")
         for name in ("max_trials", "path_max_len"):
@@ -178,8 +179,6 @@ class AgentConfig:
             or self.planning_factor < 1
         ):
             raise ValueError(f"planning_factor must be None or an int >= 1, got {self.planning_factor!r}")
-        if self.plan_time_budget is not None:
-            check_positive("plan_time_budget", self.plan_time_budget, "s")
         lo, hi = (float(v) for v in self.visibility_range)
         if not (0.0 <= lo < hi and math.isfinite(hi)):
             raise ValueError(
@@ -221,6 +220,17 @@ def _first_loop_cut(cells: NDArray[np.intp]) -> NDArray[np.intp]:
             return cells[:k]
         seen.add((r, c))
     return cells
+
+
+def _near(
+    grid: OccupancyGrid, mask: NDArray[np.bool_], pose: NDArray[np.float64], radius: float
+) -> NDArray[np.bool_]:
+    """The cells of ``mask`` within ``radius`` [m] of the robot's position."""
+    rc = np.argwhere(mask)
+    keep = np.hypot(*(grid.cell_to_world(rc) - pose[:2]).T) <= radius
+    out = np.zeros(mask.shape, bool)
+    out[rc[keep, 0], rc[keep, 1]] = True
+    return out
 
 
 def _disk(radius_cells: float) -> NDArray[np.bool_]:
@@ -326,6 +336,7 @@ class SearchAgent:
         self._exhausted: NDArray[np.bool_] | None = None
         self.unreachable_objects: set[int] = set()
         self._seen_now: set[int] = set()
+        self._probs = np.zeros(0)
         self._pose = np.zeros(3)
         self._history: list[tuple[float, NDArray[np.float64], float]] = []
         self._recovery_until = -math.inf
@@ -383,6 +394,9 @@ class SearchAgent:
         self._fused = FusedMap.fuse(
             grid, self._objects.objects, rooms, classes=self._objects.classes, stamp=obs.time
         )
+        # p_i(c_T) of this frame's objects, in fused-map order: read by the completion check
+        # and the regime test, computed once per frame.
+        self._probs = object_target_probabilities(self._fused, self.target, self.prior)
 
         done = self._check_done(self._fused)
         if done is not None:
@@ -398,11 +412,8 @@ class SearchAgent:
         self._history.append((float(obs.time), pose.copy(), v))
         return Command(v=v, omega=w, path=self._path_xy, status=self._status.name)
 
-    @staticmethod
-    def _reward_builder(
-        weights: NDArray[np.float64], cov_xy: NDArray[np.float64], resolution: float
-    ) -> NDArray[np.float64]:
-        return gaussian_reward(weights, cov_xy, resolution)
+    #: How reward images are built from weight images (the baseline overrides it).
+    _reward_builder = staticmethod(gaussian_reward)
 
     # -- rooms ---------------------------------------------------------------------------------
     def _changed_fraction(self, old: OccupancyGrid | None, new: OccupancyGrid) -> float:
@@ -435,9 +446,6 @@ class SearchAgent:
         return self._track.labels
 
     # -- goal regime and completion --------------------------------------------------------------
-    def _target_probs(self, fused: FusedMap) -> NDArray[np.float64]:
-        return object_target_probabilities(fused, self.target, self.prior)
-
     def _check_done(self, fused: FusedMap) -> Any:
         """The object to declare: target probability > 1 - epsilon *and* seen in this frame.
 
@@ -445,7 +453,7 @@ class SearchAgent:
         region, for a detector whose range matches ``visibility_range``); an object known
         only from an earlier mission's map must be looked at again first.
         """
-        probs = self._target_probs(fused)
+        probs = self._probs
         if probs.size == 0:
             return None
         for i in np.argsort(-probs, kind="stable"):
@@ -463,7 +471,7 @@ class SearchAgent:
 
     def _regime(self, fused: FusedMap) -> str:
         """EXPLORE or REDUCE_UNCERTAINTY by the thresholds alone (no frontier work)."""
-        probs = self._target_probs(fused)
+        probs = self._probs
         keep = [k for k, o in enumerate(fused.objects) if o.id not in self.unreachable_objects]
         best = float(probs[keep].max()) if keep else 0.0
         if best <= self.params.tau or not self.params.use_uncertainty_reduction:
@@ -590,7 +598,7 @@ class SearchAgent:
             at_goal = bool(mdp.terminal[s0])
             if at_goal and goal.status is MissionStatus.EXPLORE:
                 # Standing at a frontier that is still there: it cannot be explored from here.
-                near = self._near_mask(grid, pose, cfg.exhausted_radius) & goal.target_mask
+                near = _near(grid, goal.target_mask, pose, cfg.exhausted_radius)
                 if not near.any():
                     near = goal.target_mask
                 self._mark_exhausted(grid, near)
@@ -649,10 +657,7 @@ class SearchAgent:
         """REDUCE_UNCERTAINTY of a confident object that is not in view."""
         d_min, d_max = self.config.visibility_range
         region = visibility_region(grid, obj.mean, d_min, d_max)
-        yaw = grid.origin[2]
-        c, s = math.cos(yaw), math.sin(yaw)
-        rot = np.array([[c, s], [-s, c]])
-        cov_xy = rot @ np.asarray(pose_cov)[:2, :2] @ rot.T
+        cov_xy = _grid_cov(pose_cov, grid.origin[2])
         reward = self._reward_builder(region.astype(np.float64), cov_xy, grid.resolution)
         return Goal(
             status=MissionStatus.REDUCE_UNCERTAINTY,
@@ -662,13 +667,6 @@ class SearchAgent:
             reward=reward,
             reason=f"object {obj.id} is the target with p = {goal.object_probability:.4g} but not in view",
         )
-
-    def _near_mask(self, grid: OccupancyGrid, pose: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
-        h, w = grid.shape
-        rr, cc = np.mgrid[0:h, 0:w]
-        xy = grid.cell_to_world(np.column_stack((rr.ravel(), cc.ravel())))
-        d2 = ((xy - pose[:2]) ** 2).sum(axis=1).reshape(h, w)
-        return np.asarray(d2 <= radius * radius)
 
     def _set_plan(
         self,

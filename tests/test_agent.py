@@ -125,8 +125,23 @@ def test_a_saved_map_seeds_the_next_mission(prior, tmp_path):
 
 
 def test_ablation_switches_reach_the_planner(prior):
-    agent = SearchAgent("Television", CLASSES, prior=prior, params=SearchParams(use_semantic_prior=False))
-    assert agent.params.use_semantic_prior is False
+    """Method-S: every frontier edge gets the uniform prior's constant; the full method asks
+    the semantic prior, whose answers differ from it."""
+    from semsearch.planning import UNIFORM_ROOM_PROBABILITY
+
+    probs = {}
+    for use_prior in (True, False):
+        sim = Simulator(two_room_world(), (0.4, 2.5, 0.0), rng=0, target="Television", classes=CLASSES)
+        agent = SearchAgent("Television", CLASSES, prior=prior, rng=0,
+                            params=SearchParams(use_semantic_prior=use_prior))
+        obs = sim.reset(seed=0)
+        for _ in range(20):
+            obs, _info = sim.step(agent.step(obs))
+        assert agent.goal is not None and agent.goal.status.name == "EXPLORE"
+        assert agent.goal.edge_probabilities.size > 0
+        probs[use_prior] = agent.goal.edge_probabilities
+    assert np.all(probs[False] == UNIFORM_ROOM_PROBABILITY)
+    assert np.any(probs[True] != UNIFORM_ROOM_PROBABILITY)
 
 
 def test_bad_input():

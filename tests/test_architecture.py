@@ -47,10 +47,12 @@ def module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def imports_of(path: Path):
-    """(imported module, line, at module level) for every import in a file."""
+def imports_of(path: Path, module: str | None = None):
+    """(imported module, line, at module level) for every import in a file.
+
+    ``module`` is the file's dotted name (default: from its place in the package)."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    mod = module_name(path)
+    mod = module_name(path) if module is None else module
     package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
     top_level = {id(n) for n in tree.body}
     # Imports under `if TYPE_CHECKING:` are annotations only, never run: not an edge.
@@ -110,15 +112,14 @@ def test_heavy_packages_are_imported_lazily(path):
 
 
 def test_the_checker_sees_a_bad_edge(tmp_path):
-    bad = PKG / "mapping" / "_arch_probe_do_not_commit.py"
-    bad.write_text("from semsearch.planning import solve\nimport pgmpy\n")
-    try:
-        edges = list(imports_of(bad))
-        assert ("semsearch.planning", 1, True) in edges
-        assert layer_of("semsearch.planning") not in ALLOWED["mapping"]
-        assert ("pgmpy", 2, True) in edges
-    finally:
-        bad.unlink()
+    bad = tmp_path / "probe.py"
+    bad.write_text("from semsearch.planning import solve\nimport pgmpy\nfrom ..prior import x\n")
+    edges = list(imports_of(bad, module="semsearch.mapping.probe"))
+    assert ("semsearch.planning", 1, True) in edges
+    assert layer_of("semsearch.planning") not in ALLOWED["mapping"]
+    assert ("pgmpy", 2, True) in edges
+    assert ("semsearch.prior", 3, True) in edges  # relative imports resolve
+    assert layer_of("semsearch.prior") not in ALLOWED["mapping"]
 
 
 def _run(code: str, **env: str) -> subprocess.CompletedProcess[str]:

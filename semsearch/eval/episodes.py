@@ -49,9 +49,8 @@ class EpisodeResult:
 
     def to_dict(self) -> dict[str, Any]:
         out = {f: getattr(self, f) for f in self.__dataclass_fields__}
-        for k in ("shortest_path_length",):
-            if not math.isfinite(out[k]):
-                out[k] = None  # JSON has no infinity: unreachable
+        if not math.isfinite(out["shortest_path_length"]):
+            out["shortest_path_length"] = None  # JSON has no infinity: unreachable
         return out
 
 

@@ -82,6 +82,15 @@ def _axis_setup(p0, d, idx, res):
 
 
 @njit
+def _dda_step(row, col, step_r, step_c, tmax_u, tmax_v, tdelta_u, tdelta_v):
+    """One Amanatides-Woo step: ``(row, col, t, tmax_u, tmax_v)`` after crossing into the
+    next cell, ``t`` the distance at which the ray enters it."""
+    if tmax_u < tmax_v:
+        return row, col + step_c, tmax_u, tmax_u + tdelta_u, tmax_v
+    return row + step_r, col, tmax_v, tmax_u, tmax_v + tdelta_v
+
+
+@njit
 def _in_rects(uc, vc, rects, lo, hi):
     """True when the point (uc, vc) lies in one of ``rects[lo:hi]``.
 
@@ -125,14 +134,9 @@ def ray_range(data, u0, v0, du, dv, res, max_range, stop_unknown):
         val = data[row, col]
         if val == 1 or (stop_unknown and val == -1):
             return t
-        if tmax_u < tmax_v:
-            col += step_c
-            t = tmax_u
-            tmax_u += tdelta_u
-        else:
-            row += step_r
-            t = tmax_v
-            tmax_v += tdelta_v
+        row, col, t, tmax_u, tmax_v = _dda_step(
+            row, col, step_r, step_c, tmax_u, tmax_v, tdelta_u, tdelta_v
+        )
         if t > max_range:
             return max_range
         if col < 0 or col >= w or row < 0 or row >= h:
@@ -189,14 +193,9 @@ def segment_clear(data, u0, v0, u1, v1, res, block_unknown, rects, lo, hi):
         val = data[row, col]
         if val == 1 or (block_unknown and val == -1):
             return False
-        if tmax_u < tmax_v:
-            col += step_c
-            t = tmax_u
-            tmax_u += tdelta_u
-        else:
-            row += step_r
-            t = tmax_v
-            tmax_v += tdelta_v
+        row, col, t, tmax_u, tmax_v = _dda_step(
+            row, col, step_r, step_c, tmax_u, tmax_v, tdelta_u, tdelta_v
+        )
         if t > length:
             return True
         if col < 0 or col >= w or row < 0 or row >= h:
@@ -251,12 +250,9 @@ def _mark_beam(mark, u0, v0, du, dv, res, r, hit, apply, logodds, l_free, l_occ,
             count += 1
         if last:
             return count
-        if tmax_u < tmax_v:
-            col += step_c
-            tmax_u += tdelta_u
-        else:
-            row += step_r
-            tmax_v += tdelta_v
+        row, col, _t, tmax_u, tmax_v = _dda_step(
+            row, col, step_r, step_c, tmax_u, tmax_v, tdelta_u, tdelta_v
+        )
         if col < 0 or col >= w or row < 0 or row >= h:
             return count
 

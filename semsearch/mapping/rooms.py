@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage as ndi
 
-from semsearch._validation import check_finite_scalar, check_positive, readonly
+from semsearch._validation import _short, check_finite_scalar, check_positive, readonly
 
 __all__ = [
     "ROOM_METHODS",
@@ -67,11 +67,6 @@ _CONN8 = ndi.generate_binary_structure(2, 2)
 
 
 # -- input checks ---------------------------------------------------------------------------
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 120 else text[:117] + "..."
 
 
 def _grid_data(grid: Any, resolution: Any) -> tuple[NDArray[np.int8], float]:

@@ -41,9 +41,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage as ndi
 
-from semsearch._validation import _short, as_float_array, check_finite_scalar, check_positive
+from semsearch._validation import as_float_array, check_finite_scalar, check_positive
 from semsearch.mapping.grid import FREE, OCCUPIED, OccupancyGrid
-from semsearch.mapping.raycast import cast_rays
+from semsearch.mapping.raycast import _check_grid, cast_rays
 
 __all__ = ["DEFAULT_OVERSAMPLE", "DEFAULT_SEE_THROUGH_RADIUS", "default_n_rays", "visibility_region"]
 
@@ -138,8 +138,7 @@ def visibility_region(
            [0, 1, 1, 1, 1, 1, 0, 0, 0],
            [0, 1, 1, 1, 1, 1, 0, 0, 0]])
     """
-    if not isinstance(grid, OccupancyGrid):
-        raise TypeError(f"grid must be an OccupancyGrid, got {_short(grid)} ({type(grid).__name__})")
+    grid = _check_grid(grid)
     p = as_float_array("point_xy", point_xy, (2,))
     lo = check_finite_scalar("d_min", d_min)
     hi = check_positive("d_max", d_max, "m")

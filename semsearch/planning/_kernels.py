@@ -223,6 +223,19 @@ def relaxation_bound(indptr, indices, terminal, src, gamma, start, margin, out):
 
 
 @njit
+def _outcome(s, a, k, next_state, prob, nbr, p0, p1, structured):
+    """Successor and probability of outcome ``k`` (0 intended, 1 and 2 the slips) of
+    ``(s, a)``, from ``nbr``/``p0``/``p1`` if ``structured`` else from the tensors."""
+    if structured:
+        if k == 0:
+            return nbr[s, a], p0
+        if k == 1:
+            return nbr[s, (a + 7) % 8], p1
+        return nbr[s, (a + 1) % 8], p1
+    return next_state[s, a, k], prob[s, a, k]
+
+
+@njit
 def _bound_backup(p, next_state, prob, nbr, p0, p1, structured, gamma, arrive, settled, tau):
     """``max_a`` of the bound of action ``a`` at ``p``: ``sum_k prob * X(s')`` with
     ``X = arrive`` on settled states and ``tau`` elsewhere, except that outcomes staying in
@@ -232,19 +245,7 @@ def _bound_backup(p, next_state, prob, nbr, p0, p1, structured, gamma, arrive, s
         q = 0.0
         stay = 0.0
         for k in range(3):
-            if structured:
-                if k == 0:
-                    n = nbr[p, a]
-                    pk = p0
-                elif k == 1:
-                    n = nbr[p, (a + 7) % 8]
-                    pk = p1
-                else:
-                    n = nbr[p, (a + 1) % 8]
-                    pk = p1
-            else:
-                n = next_state[p, a, k]
-                pk = prob[p, a, k]
+            n, pk = _outcome(p, a, k, next_state, prob, nbr, p0, p1, structured)
             if n == p:
                 stay += pk
             else:
@@ -482,15 +483,7 @@ def _check_solved(s0, next_state, prob, nbr, p0, p1, structured, reward, termina
             continue
         if structured:
             for k in range(3):
-                if k == 0:
-                    n = nbr[s, a]
-                    p = p0
-                elif k == 1:
-                    n = nbr[s, (a + 7) % 8]
-                    p = p1
-                else:
-                    n = nbr[s, (a + 1) % 8]
-                    p = p1
+                n, p = _outcome(s, a, k, next_state, prob, nbr, p0, p1, structured)
                 if p > 0.0 and not solved[n] and not mark[n]:
                     mark[n] = True
                     open_[n_open] = n
@@ -598,19 +591,7 @@ def greedy_closure(start, next_state, prob, nbr, p0, p1, structured, reward, ter
         if v != w:
             policy[s] = a
         for k in range(3):
-            if structured:
-                if k == 0:
-                    n = nbr[s, a]
-                    p = p0
-                elif k == 1:
-                    n = nbr[s, (a + 7) % 8]
-                    p = p1
-                else:
-                    n = nbr[s, (a + 1) % 8]
-                    p = p1
-            else:
-                n = next_state[s, a, k]
-                p = prob[s, a, k]
+            n, p = _outcome(s, a, k, next_state, prob, nbr, p0, p1, structured)
             if p > 0.0 and not mark[n]:
                 mark[n] = True
                 closure[n_stack] = n

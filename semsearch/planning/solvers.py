@@ -201,7 +201,10 @@ def _initial_delta(mdp: GridMDP, h: NDArray[np.float64], s0: int, gamma: float,
     top = max(float(h.max()), 1e-300)
     d = 1.0
     if h[s0] > 0.0:
-        d = 1.0 + math.log(float(h[s0]) / top) / math.log(gamma)
+        ratio = float(h[s0]) / top
+        # a subnormal h[s0] can underflow the ratio to 0: take the logs apart then
+        log_ratio = math.log(ratio) if ratio > 0.0 else math.log(float(h[s0])) - math.log(top)
+        d = 1.0 + log_ratio / math.log(gamma)
     return tol / (2.0 * max(1.0 / (1.0 - gamma), d))
 
 

@@ -12,7 +12,7 @@ Qian, Fu, Xiao, Section "Semantic Prior Knowledge" and METHOD.md section 5:
   :meth:`SemanticPrior.uniform` (the Method-S ablation, :class:`UniformPrior`);
 - :data:`DEFAULT_ALIASES`: detector names (COCO, mpcat40) -> knowledge-base names.
 
-pgmpy is imported only when a network is built or queried; matplotlib only by
+pgmpy is imported only when a pgmpy model is built (queries do not need it); matplotlib only by
 :mod:`semsearch.prior.viz`.
 """
 

@@ -13,7 +13,8 @@ Parameters: every CPD is smoothed with the Lidstone pseudo-count ``alpha`` of th
 "lidstone", applied to the two outcomes of a presence variable:
 ``P(X = 1 | parent = v) = (N(X = 1, parent = v) + alpha) / (N(parent = v) + 2 alpha)``.
 
-pgmpy is imported only when a network is built or queried, never at import.
+pgmpy is imported only when a pgmpy model is built (:meth:`RoomTypeNetwork.to_pgmpy`),
+never at import; the queries run on the tree itself and do not need it.
 """
 
 from __future__ import annotations
@@ -33,7 +34,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from semsearch._io import atomic_write
-from semsearch._validation import _short, as_float_array, check_finite_scalar, check_probability
+from semsearch._validation import (
+    _short,
+    as_float_array,
+    check_finite_scalar,
+    check_positive,
+    check_probability,
+)
 from semsearch.prior.aliases import DEFAULT_ALIASES, normalise_name
 from semsearch.prior.cooccurrence import (
     Room,
@@ -67,15 +74,14 @@ _DEFAULT_FILE = "procthor_prior.json"
 _CACHE_MAX = 1 << 16
 
 
-def _import_pgmpy() -> tuple[Any, Any, Any]:
-    """pgmpy's model, CPD and inference classes (imported on first use)."""
+def _import_pgmpy() -> tuple[Any, Any]:
+    """pgmpy's model and CPD classes (imported on first use)."""
     with warnings.catch_warnings():
         # pgmpy 1.1 warns about its own deprecated estimators module on import.
         warnings.filterwarnings("ignore", category=FutureWarning, module=r"pgmpy(\.|$)")
         from pgmpy.factors.discrete import TabularCPD
-        from pgmpy.inference import VariableElimination
         from pgmpy.models import DiscreteBayesianNetwork
-    return DiscreteBayesianNetwork, TabularCPD, VariableElimination
+    return DiscreteBayesianNetwork, TabularCPD
 
 
 # --------------------------------------------------------------------------- structure
@@ -136,9 +142,7 @@ def chow_liu_tree(
     ([0, 1, 2], [-1, 0, 1])
     """
     a = check_alpha(alpha, strict=True)
-    n = check_finite_scalar("n_rooms", n_rooms)
-    if n <= 0.0:
-        raise ValueError(f"n_rooms must be > 0, got {n!r}")
+    n = check_positive("n_rooms", n_rooms)
     n_single = as_float_array("N_single", N_single, (None,))
     c = n_single.size
     n_pair = as_float_array("N_pair", N_pair, (c, c))
@@ -235,9 +239,7 @@ class RoomTypeNetwork:
     def __post_init__(self) -> None:
         if not isinstance(self.room_type, str) or not self.room_type:
             raise TypeError(f"room_type must be a non-empty str, got {_short(self.room_type)}")
-        n = check_finite_scalar("n_rooms", self.n_rooms)
-        if n <= 0.0:
-            raise ValueError(f"n_rooms must be > 0, got {n!r}")
+        n = check_positive("n_rooms", self.n_rooms)
         a = check_alpha(self.alpha, strict=True)
         classes = tuple(self.classes)
         if not classes:
@@ -355,7 +357,7 @@ class RoomTypeNetwork:
 
     def to_pgmpy(self) -> DiscreteBayesianNetwork:
         """A new pgmpy ``DiscreteBayesianNetwork`` with ``TabularCPD``\\ s (states 0, 1)."""
-        bn_cls, cpd_cls, _ = _import_pgmpy()
+        bn_cls, cpd_cls = _import_pgmpy()
         model = bn_cls()
         model.add_nodes_from(self.classes)
         model.add_edges_from(self.edges)
@@ -976,7 +978,7 @@ class SemanticPrior:
     # ----------------------------------------------------------------- queries
 
     def _infer(self, room_type: str, target: str, evidence: Iterable[str]) -> float:
-        """``P(target present | evidence present)`` in one network, by variable elimination.
+        """``P(target present | evidence present)`` in one network, by the tree sum-product.
 
         Cached per network: rooms whose evidence differs only outside a network share it.
         """

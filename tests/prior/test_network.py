@@ -25,21 +25,7 @@ from semsearch.prior import (
     learn_network,
 )
 
-CLASSES = ("Bed", "Sink", "Toilet", "Towel", "Tv")
-
-
-@st.composite
-def room_datasets(draw, min_rooms=2, max_rooms=14):
-    """Lists of (room_type, non-empty set of classes) over a small vocabulary."""
-    n = draw(st.integers(min_rooms, max_rooms))
-    return [
-        (
-            draw(st.sampled_from(["Bathroom", "Bedroom"])),
-            draw(st.frozensets(st.sampled_from(CLASSES), min_size=1)),
-        )
-        for _ in range(n)
-    ]
-
+from .strategies import CLASSES, room_datasets
 
 ROOMS = [
     ("Bathroom", {"Toilet", "Sink", "Towel"}),
@@ -148,7 +134,7 @@ def _mi(n_pair, n_single, n, alpha, i, j):
 
 
 @settings(max_examples=25)
-@given(room_datasets(), st.sampled_from([0.1, 0.5, 2.0]))
+@given(room_datasets(min_rooms=2, max_rooms=14), st.sampled_from([0.1, 0.5, 2.0]))
 def test_chow_liu_maximises_total_mutual_information(rooms, alpha):
     n_pair, n_single, _ = cooccurrence_counts(rooms, CLASSES[:4])
     n = float(len(rooms))
@@ -168,7 +154,7 @@ def test_chow_liu_maximises_total_mutual_information(rooms, alpha):
 
 
 @settings(max_examples=30)
-@given(room_datasets(), st.floats(0.05, 5.0))
+@given(room_datasets(min_rooms=2, max_rooms=14), st.floats(0.05, 5.0))
 def test_cpd_columns_sum_to_one_and_queries_are_probabilities(rooms, alpha):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -191,7 +177,11 @@ def test_cpd_columns_sum_to_one_and_queries_are_probabilities(rooms, alpha):
 
 
 @settings(max_examples=15)
-@given(room_datasets(), st.sampled_from([0.3, 1.0]), st.frozensets(st.sampled_from(CLASSES)))
+@given(
+    room_datasets(min_rooms=2, max_rooms=14),
+    st.sampled_from([0.3, 1.0]),
+    st.frozensets(st.sampled_from(CLASSES)),
+)
 def test_inference_matches_enumeration(rooms, alpha, evidence):
     prior = SemanticPrior.from_rooms(rooms, alpha=alpha)
     for net in prior:

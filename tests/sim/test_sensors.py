@@ -68,6 +68,15 @@ def brute_visible(world, pose, obj, parent, fov, rmin, rmax):
     return first_in <= first_block
 
 
+def brute_agreement(world, det, by_id, pose, seen):
+    """How many of the detector's objects :func:`brute_visible` agrees on, out of how many."""
+    agree = 0
+    for k, oid in enumerate(det.object_ids):
+        o = by_id[int(oid)]
+        agree += brute_visible(world, pose, o, by_id.get(o.parent), math.pi / 2, 0.1, 5.0) == seen[k]
+    return agree, len(det.object_ids)
+
+
 def test_no_detection_through_walls_or_outside_the_view():
     world = two_room_world()
     det = ObjectDetector(world, CLASSES)
@@ -82,11 +91,9 @@ def test_no_detection_through_walls_or_outside_the_view():
         dets, ids = det.detect(pose, rng=rng)
         assert len(dets) == len(ids)
         seen = det.visible(pose)
-        for k, oid in enumerate(det.object_ids):
-            o = by_id[int(oid)]
-            want = brute_visible(world, pose, o, by_id.get(o.parent), math.pi / 2, 0.1, 5.0)
-            agree += want == seen[k]
-            total += 1
+        a, n = brute_agreement(world, det, by_id, pose, seen)
+        agree += a
+        total += n
         for oid in ids:
             o = by_id[oid]
             d = o.xy - pose[:2]
@@ -184,10 +191,8 @@ def test_detector_on_a_procthor_house(shared_data):
     for _ in range(300):
         pose = world.sample_start(rng)
         seen = det.visible(pose)
-        for k, oid in enumerate(det.object_ids):
-            o = by_id[int(oid)]
-            want = brute_visible(world, pose, o, by_id.get(o.parent), math.pi / 2, 0.1, 5.0)
-            agree += want == seen[k]
-            total += 1
+        a, n = brute_agreement(world, det, by_id, pose, seen)
+        agree += a
+        total += n
         n_det += int(seen.sum())
     assert n_det > 100 and agree / total >= 0.99

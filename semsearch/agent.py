@@ -28,11 +28,19 @@ Decided here where the paper is silent:
   states are the planning states within ``goal_reach`` of a cell of F (the reward image is
   spread the same way by a maximum filter), which is where a robot of that radius stops.
 - **Unreachable goals.** A plan whose start value is 0 reaches no reward. For REDUCE
-  UNCERTAINTY the object is set aside (``unreachable_objects``) and the goal is formed
+  UNCERTAINTY the object is set aside (``unreachable_objects``, for ``unreachable_retry``
+  seconds: the map grows, and a region that lay in unknown space may open) and the goal is formed
   again without it; for EXPLORE the frontier cells of the goal are marked exhausted.
 - **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
   from there (an opening the sensor cannot see through) is marked exhausted and dropped.
   With every frontier exhausted and no candidate left, the mission ends FAILED.
+- **Confirmation before declaring.** A class belief above 1 - epsilon is not enough: the
+  object must also have been detected in ``confirm_hits`` frames in which it was a
+  candidate in view (M-of-N confirmation, as trackers confirm tracks). Where objects
+  crowd (five small things on a side table), a detector's rare confused detection can start
+  a duplicate whose class is the wrong one and a second one can make it certain; such a
+  duplicate is missed in the frames that see the real object, and is set aside
+  (``rejected_objects``) after ``reject_misses`` misses.
 - **Determinism.** The solver's budget per cycle is a number of LRTDP trials
   (``max_trials``), not wall time, so the same observations give the same commands.
   ``plan_time_budget`` adds a wall-clock cap for real robots (at the price of determinism).
@@ -61,6 +69,7 @@ from semsearch.mapping import (
     track_rooms,
 )
 from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers
+from semsearch.mapping.raycast import line_of_sight
 from semsearch.mapping.visibility import visibility_region
 from semsearch.params import SearchParams
 from semsearch.planning.goals import (
@@ -78,10 +87,10 @@ from semsearch.types import Command, Declaration, Observation
 __all__ = ["AgentConfig", "FrontierBaseline", "PlanningCycle", "SearchAgent"]
 
 #: Detector concentration on the true class of the agent's default detector model: the
-#: simulator's default (``semsearch.sim.DEFAULT_TRUE_CLASS_ALPHA``). The authors' 1.1 is
-#: so flat that no object is ever confirmed within a mission; calibrate yours with
-#: :meth:`DirichletDetectorModel.fit`.
-DEFAULT_TRUE_CLASS_ALPHA = 2.0
+#: simulator's default (``semsearch.sim.DEFAULT_TRUE_CLASS_ALPHA``, whose docstring says
+#: what detector it describes). The authors' 1.1 is so flat that no object is ever
+#: confirmed within a mission; calibrate yours with :meth:`DirichletDetectorModel.fit`.
+DEFAULT_TRUE_CLASS_ALPHA = 5.0
 
 #: Goal-forming attempts per planning cycle (each one sets an unreachable goal aside).
 _MAX_GOAL_ATTEMPTS = 25
@@ -132,6 +141,34 @@ class AgentConfig:
         robot stands at a frontier that persists [m].
     stuck_time : float
         Driving this long without moving 2 cm triggers a back-off [s].
+    detector_fov : float
+        The detector's horizontal field of view [rad] (default pi/2, the simulator's):
+        with ``visibility_range`` it says when an object should be detected now.
+    confirm_hits : int
+        Declare an object only after it was detected in this many frames in which it
+        was a declaration candidate (target probability > 1 - epsilon): M-of-N track
+        confirmation. A frame in which a candidate is in view (in range, in the field of
+        view, line of sight on the map) but not detected is a miss.
+    reject_misses : int
+        A candidate that was in view but not detected this many times, and more than
+        twice as often as it was detected, is set aside (``rejected_objects``): a
+        duplicate built from a few confused detections of another object.
+    look_timeout : float
+        A confident object that the robot has stood looking at (in its visibility region)
+        this long without confirming it is set aside too [s].
+    commitment : float
+        Exploring, the reward within ``commitment_radius`` of where the last plan was
+        heading is multiplied by this factor (>= 1; 1 = none), so a new plan switches to
+        another frontier only when that one is clearly better (hysteresis: without it the
+        robot shuttles between frontiers whose rewards change as the map grows).
+    commitment_radius : float
+        [m].
+    unreachable_retry : float
+        An object set aside as unreachable is tried again after this long [s].
+    candidate_boost, candidate_radius : float
+        Exploring while a likely target (p > tau) is known but out of reach, frontier
+        reward within ``candidate_radius`` [m] of it is multiplied by
+        ``1 + candidate_boost * p`` (>= 0; 0 = off).
     """
 
     robot_radius: float = 0.18
@@ -150,6 +187,15 @@ class AgentConfig:
     visibility_range: tuple[float, float] = (0.1, 4.5)
     exhausted_radius: float = 1.0
     stuck_time: float = 3.0
+    detector_fov: float = 0.5 * math.pi
+    confirm_hits: int = 3
+    reject_misses: int = 10
+    look_timeout: float = 20.0
+    commitment: float = 2.0
+    commitment_radius: float = 1.0
+    unreachable_retry: float = 30.0
+    candidate_boost: float = 10.0
+    candidate_radius: float = 3.0
 
     def __post_init__(self) -> None:
         for name, unit in (
@@ -160,16 +206,25 @@ class AgentConfig:
             ("replan_period", "s"),
             ("exhausted_radius", "m"),
             ("stuck_time", "s"),
+            ("detector_fov", "rad"),
+            ("look_timeout", "s"),
+            ("commitment_radius", "m"),
+            ("unreachable_retry", "s"),
+            ("candidate_radius", "m"),
         ):
             check_positive(name, getattr(self, name), unit)
         check_nonnegative("clearance", self.clearance, "m")
+        check_nonnegative("candidate_boost", self.candidate_boost)
+        if not (isinstance(self.commitment, (int, float)) and math.isfinite(self.commitment)
+                and self.commitment >= 1.0):
+            raise ValueError(f"commitment must be a finite number >= 1, got {self.commitment!r}")
         check_nonnegative("min_replan_interval", self.min_replan_interval, "s")
         for name, unit in (("goal_reach", "m"), ("plan_time_budget", "s")):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name), unit)
         if not (0.0 < float(self.map_change_fraction) <= 1.0):
             raise ValueError(f"map_change_fraction must lie in (0, 1], got {self.map_change_fraction!r}")
-        for name in ("max_trials", "path_max_len"):
+        for name in ("max_trials", "path_max_len", "confirm_hits", "reject_misses"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
@@ -208,7 +263,11 @@ class PlanningCycle:
 
 
 def _wrap(a: float) -> float:
-    return math.pi - math.fmod(math.pi - a, 2.0 * math.pi) if a > math.pi or a <= -math.pi else a
+    """``a`` wrapped into (-pi, pi]."""
+    if -math.pi < a <= math.pi:
+        return a
+    w = math.pi - (math.pi - a) % (2.0 * math.pi)  # Python's % is >= 0: the result is in (-pi, pi]
+    return w
 
 
 def _first_loop_cut(cells: NDArray[np.intp]) -> NDArray[np.intp]:
@@ -334,7 +393,15 @@ class SearchAgent:
         self._status = MissionStatus.EXPLORE
         self._declared: Declaration | None = None
         self._exhausted: NDArray[np.bool_] | None = None
+        #: Objects whose goal had no reachable reward, tried again after ``unreachable_retry``.
         self.unreachable_objects: set[int] = set()
+        self._unreachable_at: dict[int, float] = {}
+        #: Candidates set aside because they were in view but (almost) never detected.
+        self.rejected_objects: set[int] = set()
+        self._hits: dict[int, int] = {}
+        self._looking: tuple[int, float] | None = None  # (object id, since [s])
+        self._heading_to: NDArray[np.float64] | None = None  # end of the last EXPLORE path
+        self._misses: dict[int, int] = {}
         self._seen_now: set[int] = set()
         self._probs = np.zeros(0)
         self._pose = np.zeros(3)
@@ -388,6 +455,7 @@ class SearchAgent:
         pose = np.asarray(obs.pose_mean, dtype=np.float64)
         pose_cov = np.asarray(obs.pose_cov, dtype=np.float64)
         self._pose = pose
+        self._retry_unreachable(obs.time)
         change = self._objects.update(list(obs.detections), pose, pose_cov, obs.time)
         self._seen_now = {i for i in change.assignment if i >= 0}
         rooms = self._update_rooms(grid)
@@ -447,22 +515,89 @@ class SearchAgent:
 
     # -- goal regime and completion --------------------------------------------------------------
     def _check_done(self, fused: FusedMap) -> Any:
-        """The object to declare: target probability > 1 - epsilon *and* seen in this frame.
+        """The object to declare: target probability > 1 - epsilon, seen in this frame, and
+        confirmed (``confirm_hits`` detections while a candidate).
 
         Seen now means the robot stands where it detects the object (in its visibility
         region, for a detector whose range matches ``visibility_range``); an object known
-        only from an earlier mission's map must be looked at again first.
+        only from an earlier mission's map must be looked at again first. Candidates are
+        counted every frame: detected (a hit), or in view by the map but not detected (a
+        miss); one missed far more often than detected is set aside (``rejected_objects``).
         """
         probs = self._probs
         if probs.size == 0:
             return None
+        cfg = self.config
+        found = None
         for i in np.argsort(-probs, kind="stable"):
             if probs[i] <= 1.0 - self.params.epsilon:
                 break
             obj = fused.objects[int(i)]
-            if obj.id in self._seen_now and self._in_range(obj):
-                return obj, float(probs[i])
-        return None
+            if obj.id in self.rejected_objects:
+                continue
+            if obj.id in self._seen_now:  # a detection: in view, whatever the map says
+                self._hits[obj.id] = self._hits.get(obj.id, 0) + 1
+            elif self._in_view(obj, fused.grid):
+                self._misses[obj.id] = self._misses.get(obj.id, 0) + 1
+            else:
+                continue
+            hits, misses = self._hits.get(obj.id, 0), self._misses.get(obj.id, 0)
+            if misses >= cfg.reject_misses and misses > 2 * hits:
+                self.rejected_objects.add(obj.id)
+                self._planned = False  # form the goal again without it
+                continue
+            seen = obj.id in self._seen_now and self._in_range(obj)
+            if found is None and seen and hits >= cfg.confirm_hits:
+                found = (obj, float(probs[i]))
+        return found
+
+    def _in_view(self, obj: Any, grid: OccupancyGrid) -> bool:
+        """Should the detector see ``obj`` now? In range and in the field of view, and
+        either the robot's cell is in the object's visibility region on the map or the
+        line to a point 0.35 m short of the object is clear (an object on furniture sits in
+        cells the map shows occupied or unknown, which may empty its region)."""
+        if not self._in_range(obj):
+            return False
+        x, y, yaw = (float(v) for v in self._pose)
+        dx, dy = float(obj.mean[0]) - x, float(obj.mean[1]) - y
+        if abs(_wrap(math.atan2(dy, dx) - yaw)) > 0.5 * self.config.detector_fov:
+            return False
+        dist = math.hypot(dx, dy)
+        k = max(0.0, dist - 0.35) / dist if dist > 0.0 else 0.0
+        if line_of_sight(grid, (x, y), (x + k * dx, y + k * dy), block_unknown=True):
+            return True
+        rc = grid.world_to_cell(self._pose[:2])[0]
+        if not grid.cell_inside(rc[None])[0]:
+            return False
+        d_min, d_max = self.config.visibility_range
+        return bool(visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
+
+    def _set_unreachable(self, object_id: int, now: float) -> None:
+        self.unreachable_objects.add(object_id)
+        self._unreachable_at[object_id] = float(now)
+
+    def _retry_unreachable(self, now: float) -> None:
+        retry = self.config.unreachable_retry
+        for oid, t in list(self._unreachable_at.items()):
+            if now - t >= retry:
+                del self._unreachable_at[oid]
+                self.unreachable_objects.discard(oid)
+
+    def _reject_if_stale(self, object_id: int, now: float) -> bool:
+        """Start or continue looking at ``object_id``; True (and set it aside) when the
+        robot has looked for ``look_timeout`` without confirming it."""
+        if self._looking is None or self._looking[0] != object_id:
+            self._looking = (object_id, float(now))
+            return False
+        if now - self._looking[1] < self.config.look_timeout:
+            return False
+        probs = dict(zip((o.id for o in self._fused.objects), self._probs)) if self._fused else {}
+        if probs.get(object_id, 0.0) > 1.0 - self.params.epsilon:
+            self.rejected_objects.add(object_id)
+        else:
+            self._set_unreachable(object_id, now)  # uncertain and not getting clearer
+        self._looking = None
+        return True
 
     def _in_range(self, obj: Any) -> bool:
         d_min, d_max = self.config.visibility_range
@@ -472,7 +607,8 @@ class SearchAgent:
     def _regime(self, fused: FusedMap) -> str:
         """EXPLORE or REDUCE_UNCERTAINTY by the thresholds alone (no frontier work)."""
         probs = self._probs
-        keep = [k for k, o in enumerate(fused.objects) if o.id not in self.unreachable_objects]
+        aside = self.unreachable_objects | self.rejected_objects
+        keep = [k for k, o in enumerate(fused.objects) if o.id not in aside]
         best = float(probs[keep].max()) if keep else 0.0
         if best <= self.params.tau or not self.params.use_uncertainty_reduction:
             return MissionStatus.EXPLORE.name
@@ -502,11 +638,89 @@ class SearchAgent:
         if since < self.config.min_replan_interval:
             return False
         if self._changed_fraction(self._plan_grid, grid) >= self.config.map_change_fraction:
-            return True
+            # Exploring, keep going while the path is still good: replanning on every map
+            # change makes the robot turn toward each new best frontier in turn.
+            if not (self._goal is not None and self._goal.status is MissionStatus.EXPLORE) or not (
+                self._explore_path_valid(grid)
+            ):
+                return True
+            self._plan_grid = grid
         if self._goal is not None and self._goal.status is MissionStatus.EXPLORE and len(self._path_xy):
             if float(np.hypot(*(self._path_xy[-1] - pose[:2]))) < 0.5 * self.config.lookahead:
                 return True
         return False
+
+    def _toward_candidates(self, goal: Goal, grid: OccupancyGrid) -> Goal:
+        """Exploring while a likely target (p > tau) is known but cannot be reached or seen
+        yet (set aside, or its visibility region lies in unknown space, as for an object
+        from an earlier mission's map): frontier reward within ``candidate_radius`` of it
+        is multiplied by ``1 + candidate_boost * p``, so the robot explores toward it."""
+        cfg = self.config
+        fused = self._fused
+        if fused is None or cfg.candidate_boost == 0.0 or self._probs.size == 0:
+            return goal
+        reward: NDArray[np.float64] | None = None
+        r = max(1, round(cfg.candidate_radius / grid.resolution))
+        h, w = grid.shape
+        for obj, p in zip(fused.objects, self._probs):
+            if p <= self.params.tau or obj.id in self.rejected_objects:
+                continue
+            rc = grid.world_to_cell(np.asarray(obj.mean)[None])[0]
+            r0, r1 = max(0, rc[0] - r), min(h, rc[0] + r + 1)
+            c0, c1 = max(0, rc[1] - r), min(w, rc[1] + r + 1)
+            if r0 >= r1 or c0 >= c1:
+                continue
+            if reward is None:
+                reward = np.array(goal.reward, dtype=np.float64, copy=True)
+            yy, xx = np.mgrid[r0:r1, c0:c1]
+            near = (yy - rc[0]) ** 2 + (xx - rc[1]) ** 2 <= r * r
+            reward[r0:r1, c0:c1][near] *= 1.0 + cfg.candidate_boost * float(p)
+        return goal if reward is None else replace(goal, reward=reward)
+
+    def _committed(self, goal: Goal, grid: OccupancyGrid) -> Goal:
+        """``goal`` with its reward boosted near where the last plan was heading (hysteresis,
+        ``AgentConfig.commitment``)."""
+        cfg = self.config
+        if self._heading_to is None or cfg.commitment == 1.0:
+            return goal
+        rc = grid.world_to_cell(self._heading_to[None])[0]
+        r = max(1, round(cfg.commitment_radius / grid.resolution))
+        h, w = grid.shape
+        r0, r1 = max(0, rc[0] - r), min(h, rc[0] + r + 1)
+        c0, c1 = max(0, rc[1] - r), min(w, rc[1] + r + 1)
+        if r0 >= r1 or c0 >= c1 or not goal.target_mask[r0:r1, c0:c1].any():
+            return goal  # that frontier is gone
+        yy, xx = np.mgrid[r0:r1, c0:c1]
+        near = (yy - rc[0]) ** 2 + (xx - rc[1]) ** 2 <= r * r
+        reward = np.array(goal.reward, dtype=np.float64, copy=True)
+        reward[r0:r1, c0:c1][near] *= cfg.commitment
+        return replace(goal, reward=reward)
+
+    def _explore_path_valid(self, grid: OccupancyGrid) -> bool:
+        """The exploration path still leads through free space to a frontier: no cell
+        within the robot radius of it is occupied now, and unknown space still borders the
+        free space around its end."""
+        path = self._path_xy
+        if len(path) == 0:
+            return False
+        res = grid.resolution
+        rc = grid.world_to_cell(path)
+        inside = grid.cell_inside(rc)
+        if not inside.all():
+            return False
+        rad = self.config.robot_radius
+        disk = np.argwhere(_disk(rad / res)) - math.floor(rad / res)
+        cells = (rc[:, None, :] + disk[None, :, :]).reshape(-1, 2)
+        h, w = grid.shape
+        ok = (cells[:, 0] >= 0) & (cells[:, 0] < h) & (cells[:, 1] >= 0) & (cells[:, 1] < w)
+        if np.any(grid.data[cells[ok, 0], cells[ok, 1]] == 1):
+            return False
+        r = max(2, math.ceil(self.config.reach / res) + 1)
+        r0, c0 = int(rc[-1, 0]), int(rc[-1, 1])
+        win = grid.data[max(0, r0 - r) : r0 + r + 1, max(0, c0 - r) : c0 + r + 1]
+        unknown = win == -1
+        near_unknown = ndimage.binary_dilation(unknown, structure=np.ones((3, 3), bool))
+        return bool(np.any(near_unknown & (win == 0)))
 
     def _frontier_detector(
         self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
@@ -535,9 +749,10 @@ class SearchAgent:
     def _goal_map(self) -> FusedMap:
         fused = self._fused
         assert fused is not None
-        if not self.unreachable_objects:
+        aside = self.unreachable_objects | self.rejected_objects
+        if not aside:
             return fused
-        objs = tuple(o for o in fused.objects if o.id not in self.unreachable_objects)
+        objs = tuple(o for o in fused.objects if o.id not in aside)
         return FusedMap(
             grid=fused.grid, classes=fused.classes, objects=objs, rooms=fused.rooms, stamp=fused.stamp
         )
@@ -582,16 +797,16 @@ class SearchAgent:
             self._goal = goal
             if goal.status is MissionStatus.DONE:
                 obj = next(o for o in self._fused.objects if o.id == goal.object_id)  # type: ignore[union-attr]
-                if obj.id in self._seen_now and self._in_range(obj):
-                    self._declare((obj, goal.object_probability))
-                    return
-                # Confident but not in view (a map from an earlier mission): go and look.
+                # Confident but not confirmed in view (a map from an earlier mission, or
+                # too few detections yet): go and look (the check above declares it).
                 goal = self._look_again(goal, obj, grid, pose_cov)
                 self._goal = goal
             if goal.status is MissionStatus.FAILED:
                 self._status = MissionStatus.FAILED
                 self._record(obs, t0, 0.0, None, goal.reason)
                 return
+            if goal.status is MissionStatus.EXPLORE:
+                goal = self._toward_candidates(self._committed(goal, grid), grid)
             reward_c, term_c = self._project(goal, factor, free, grid.resolution)
             mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
             s0 = mdp.state_of(coarse.world_to_cell(pose[:2])[0], snap=True)
@@ -604,6 +819,8 @@ class SearchAgent:
                 self._mark_exhausted(grid, near)
                 continue
             if at_goal:  # in the visibility region: look at the object
+                if goal.object_id is not None and self._reject_if_stale(goal.object_id, obs.time):
+                    continue
                 self._status = goal.status
                 self._set_plan(
                     goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "in the visibility region"
@@ -629,13 +846,15 @@ class SearchAgent:
             if sol.values[s0] <= 0.0:
                 # No reward reachable from here.
                 if goal.status is MissionStatus.REDUCE_UNCERTAINTY and goal.object_id is not None:
-                    self.unreachable_objects.add(goal.object_id)
+                    self._set_unreachable(goal.object_id, obs.time)
                 else:
                     self._mark_exhausted(grid, goal.target_mask)
                 self._record(obs, t0, solve_time, sol, "no reachable reward: " + goal.status.value)
                 continue
             states = sol.path(mdp.cells[s0], cfg.path_max_len)
             path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
+            self._looking = None  # driving, not looking
+            self._heading_to = path[-1].copy() if goal.status is MissionStatus.EXPLORE and len(path) else None
             self._status = goal.status
             self._mdp = mdp
             self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)

@@ -6,6 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from semsearch import Command, Observation, SearchParams
 from semsearch.agent import AgentConfig, FrontierBaseline, SearchAgent
@@ -108,7 +110,7 @@ def test_the_loop_runs_on_recorded_observations_without_a_simulator(prior):
 def test_a_saved_map_seeds_the_next_mission(prior, tmp_path):
     """A map saved after one mission starts the next: its objects are there from the first
     step, and the known target is looked at again (declared only once seen) before the
-    declaration. (That the second search is shorter *on average* is not shown yet.)"""
+    declaration."""
     world = two_room_world()
     start = (0.4, 2.5, np.pi)
     first, agent, _ = run(world, start, prior=prior, seed=1, budget=400.0)
@@ -122,6 +124,45 @@ def test_a_saved_map_seeds_the_next_mission(prior, tmp_path):
     second, agent2, _ = run(world, start, prior=prior, seed=2, budget=400.0, fused_map=old)
     assert second.success, second.reason
     assert agent2.fused_map.objects[0].n_observations >= old.objects[0].n_observations
+
+
+def test_a_second_search_in_the_same_house_is_shorter_on_average(prior):
+    """Maps outlive missions: in six generated houses, a first mission from start 0 saves
+    its map; the second mission from start 1 (both drawn outside the TV's visibility
+    region) runs once from scratch and once from that map, with the same seed. Over the
+    houses whose first mission found the TV, the mission from the map takes less time on
+    average (a failed mission counts as the whole budget), and less time in at least half
+    of the houses. (Not in every one: at the time of writing one house's second mission
+    fails from the map, 300 s against 40 s from scratch; see the closing note of #7.)"""
+    from semsearch.eval.benchmark import load_world, start_pose
+
+    budget = 300.0
+    fresh, seeded = [], []
+    for h in range(1, 7):
+        source = f"procedural:{h}"
+        world = load_world(source, ("Television",))
+        names = tuple(sorted({o.cls for o in world.objects}))
+
+        def mission(start, seed, fused=None, world=world, names=names):
+            sim = Simulator(world, start, rng=seed, target="Television", classes=names, time_budget=budget)
+            agent = SearchAgent("Television", names, prior=prior, rng=seed, fused_map=fused)
+            obs = sim.reset(seed=seed)
+            while True:
+                obs, info = sim.step(agent.step(obs))
+                if info["terminated"] or info["truncated"]:
+                    break
+            res = sim.result()
+            return (res.sim_time if res.success else budget), agent
+
+        first, agent = mission(start_pose(world, source, 0, "Television"), 1)
+        if first >= budget:
+            continue
+        b = start_pose(world, source, 1, "Television")
+        fresh.append(mission(b, 2)[0])
+        seeded.append(mission(b, 2, agent.fused_map)[0])
+    assert len(fresh) >= 4, "too few first missions succeeded for the comparison"
+    assert np.mean(seeded) < np.mean(fresh), (fresh, seeded)
+    assert sum(s < f for f, s in zip(fresh, seeded)) >= len(fresh) / 2, (fresh, seeded)
 
 
 def test_ablation_switches_reach_the_planner(prior):
@@ -160,3 +201,15 @@ def test_bad_input():
 def test_observation_type_is_the_core_one():
     assert Observation.__module__ == "semsearch.types"
 
+
+
+@given(st.floats(-50.0, 50.0, allow_nan=False))
+def test_angle_wrap_is_the_equivalent_angle_in_the_half_open_circle(a):
+    """The controller's heading error: in (-pi, pi] and equal to ``a`` modulo 2 pi (a sign
+    error here sent the robot the long way round every turn of more than pi)."""
+    from semsearch.agent import _wrap
+
+    w = _wrap(a)
+    assert -np.pi < w <= np.pi
+    assert np.cos(w) == pytest.approx(np.cos(a), abs=1e-9)
+    assert np.sin(w) == pytest.approx(np.sin(a), abs=1e-9)

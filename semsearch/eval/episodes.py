@@ -105,7 +105,8 @@ def run_episode(
     target : str
         Target class.
     method : str
-        One of :data:`METHODS`.
+        One of :data:`METHODS`, or ``"oracle"``: :class:`~semsearch.eval.oracle.OracleAgent`,
+        which reads the true map and drives the shortest path (an upper bound).
     seed : int
         Seeds the simulator's noise and the agent's solver: the same seed gives the same
         episode.
@@ -120,13 +121,20 @@ def run_episode(
         (progress bars, recordings).
     """
     check_positive("time_budget", time_budget, "s")
+    if method not in (*METHODS, "oracle"):
+        raise ValueError(f"method must be one of {(*METHODS, 'oracle')}, got {method!r}")
     names = tuple(sorted({o.cls for o in world.objects} | {target})) if classes is None else tuple(classes)
-    if method != "frontier" and prior is None:
-        from semsearch.prior import SemanticPrior
+    if method == "oracle":
+        from semsearch.eval.oracle import make_oracle
 
-        prior = SemanticPrior.default()
+        agent: Any = make_oracle(world, target)
+    else:
+        if method != "frontier" and prior is None:
+            from semsearch.prior import SemanticPrior
+
+            prior = SemanticPrior.default()
+        agent = make_agent(method, target, names, prior=prior, params=params, config=config, rng=seed)
     sim = Simulator(world, start, rng=seed, target=target, classes=names, time_budget=time_budget)
-    agent = make_agent(method, target, names, prior=prior, params=params, config=config, rng=seed)
     t0 = time.perf_counter()
     obs = sim.reset(seed=seed)
     while True:

@@ -71,6 +71,22 @@ def _start_cell(u0, v0, du, dv, t0, res, h, w):
     return row, col
 
 
+#: Direction components smaller than this are taken as 0: such a ray crosses no cell
+#: boundary within any real range (1e-12 rad over 1 km is 1 nm), and the world coordinates
+#: of its points round as if it were axis-parallel.
+_TINY_DIRECTION = 1e-12
+
+
+@njit
+def _snap_direction(du, dv):
+    """(du, dv) with components below :data:`_TINY_DIRECTION` in magnitude set to 0."""
+    if abs(du) < _TINY_DIRECTION:
+        du = 0.0
+    if abs(dv) < _TINY_DIRECTION:
+        dv = 0.0
+    return du, dv
+
+
 @njit
 def _axis_setup(p0, d, idx, res):
     """DDA setup on one axis: (step, t of the first boundary crossing, t between crossings)."""
@@ -120,6 +136,7 @@ def ray_range(data, u0, v0, du, dv, res, max_range, stop_unknown):
     gw = w * res
     gh = h * res
     t0 = 0.0
+    du, dv = _snap_direction(du, dv)
     if not _inside(u0, v0, gw, gh):
         if stop_unknown:
             return 0.0
@@ -175,14 +192,27 @@ def segment_clear(data, u0, v0, u1, v1, res, block_unknown, rects, lo, hi):
             return True
         val = data[row, col]
         return not (val == 1 or (block_unknown and val == -1))
-    du = (u1 - u0) / length
-    dv = (v1 - v0) / length
+    du, dv = _snap_direction((u1 - u0) / length, (v1 - v0) / length)
     t0 = 0.0
     if not _inside(u0, v0, gw, gh):
         if block_unknown:
             return False
-        t0, _t1, ok = _clip_to_box(u0, v0, du, dv, 0.0, length, gw, gh)
+        t0, t1, ok = _clip_to_box(u0, v0, du, dv, 0.0, length, gw, gh)
         if not ok:
+            # No interior overlap, but the closed segment may still touch the half-open
+            # grid at one point: where it grazes the box (t0 == t1) or at its end.
+            for t in (t0, length):
+                if t > length or (t == t0 and t0 > t1):
+                    continue
+                u = u0 + t * du
+                v = v0 + t * dv
+                if _inside(u, v, gw, gh):
+                    row, col = _start_cell(u, v, 0.0, 0.0, 0.0, res, h, w)
+                    if hi > lo and _in_rects((col + 0.5) * res, (row + 0.5) * res, rects, lo, hi):
+                        return True
+                    val = data[row, col]
+                    if val == 1 or (block_unknown and val == -1):
+                        return False
             return True
     row, col = _start_cell(u0, v0, du, dv, t0, res, h, w)
     step_c, tmax_u, tdelta_u = _axis_setup(u0, du, col, res)

@@ -572,8 +572,13 @@ def _associate(
     compatible = valid[None] & (det_s > 0.0) & (overlap >= min_class_overlap)
     feasible = compatible & (d2 <= gate)
     if np.any(feasible):
-        big = gate * (min(n_det, n_obj) + 1) + 1.0
-        cost = np.where(feasible, d2, big)
+        # -2 log-likelihood of the pair up to per-detection constants: the spatial term d2
+        # plus the class term -2 log(overlap) (overlap <= 1, so both are >= 0).
+        floor = max(min_class_overlap, 1e-300)
+        class_cost = -2.0 * np.log(np.where(feasible, np.maximum(overlap, floor), 1.0))
+        worst = gate - 2.0 * math.log(floor)
+        big = worst * (min(n_det, n_obj) + 1) + 1.0
+        cost = np.where(feasible, d2 + class_cost, big)
         rows, cols = linear_sum_assignment(cost)
         keep = feasible[rows, cols]
         out[rows[keep]] = cols[keep]
@@ -661,9 +666,13 @@ def associate(
     detections, 1e-3 about 0.02 %).
 
     The feasible pairs are then assigned jointly by ``scipy.optimize.linear_sum_assignment``
-    on costs d2, infeasible pairs priced so high that the solution has the most feasible
-    pairs possible and, among those, the least total d2. METHOD.md section 2 (the paper
-    defers association to the authors' earlier work).
+    on costs d2 - 2 log(sum_c q_i(c) p_j(c)), the pair's -2 log-likelihood up to
+    per-detection constants (position and class), infeasible pairs priced so high that the
+    solution has the most feasible pairs possible and, among those, the least total cost.
+    The class term matters in clutter: five small objects on one side table lie inside
+    each other's gates, and d2 alone hands a detection to whichever object is nearest,
+    mixing their class evidence until one of them wears a class none of them has.
+    METHOD.md section 2 (the paper defers association to the authors' earlier work).
 
     An unassigned detection starts a new object (-1) only if, for every object it is
     class-compatible with, d2 exceeds the chi-square quantile at

@@ -621,6 +621,10 @@ def _room_prior(
     return {rt: w / total for rt, w in weights.items()}
 
 
+#: How :meth:`SemanticPrior.target_probability` combines the room-type networks.
+COMBINE_MODES = ("max", "mixture")
+
+
 class SemanticPrior:
     """Semantic prior knowledge: one Bayesian network per room type and their queries.
 
@@ -640,6 +644,15 @@ class SemanticPrior:
         default :data:`~semsearch.prior.aliases.DEFAULT_ALIASES`.
     metadata : mapping, optional
         Free-form provenance, kept in files.
+    combine : {'max', 'mixture'}
+        How :meth:`target_probability` combines the room-type networks. ``'max'`` (the
+        paper): the most optimistic network that holds the target and some evidence
+        class. ``'mixture'``: Bayesian model averaging over room types,
+        ``sum_k P(k | E) P_k(c_T | E)``, with :meth:`room_type_posterior` as weights. The
+        max lets one ubiquitous class decide: a painting, which bathrooms also hold, makes
+        any room look like a bathroom (P(Toilet | {Painting}) = 0.96 with the shipped
+        knowledge base, against 0.24 under the mixture, where a bed gives 0.05 and a sink
+        0.90). A query-time choice, not stored in files.
 
     Notes
     -----
@@ -673,6 +686,7 @@ class SemanticPrior:
         "_room_prior",
         "_vocab",
         "_warned",
+        "combine",
         "metadata",
     )
 
@@ -683,7 +697,11 @@ class SemanticPrior:
         room_prior: str | Mapping[str, float] = "uniform",
         aliases: Mapping[str, str] | None = None,
         metadata: Mapping[str, Any] | None = None,
+        combine: str = "max",
     ) -> None:
+        if combine not in COMBINE_MODES:
+            raise ValueError(f"combine must be one of {COMBINE_MODES}, got {_short(combine)}")
+        self.combine = combine
         nets = list(networks)
         if not nets:
             raise ValueError("networks must hold at least one RoomTypeNetwork, got 0")
@@ -727,6 +745,7 @@ class SemanticPrior:
         min_count: float = 1.0,
         room_prior: str | Mapping[str, float] = "uniform",
         aliases: Mapping[str, str] | None = None,
+        combine: str = "max",
     ) -> SemanticPrior:
         """Learn a prior from labelled rooms ``(room_type, classes)``.
 
@@ -741,7 +760,7 @@ class SemanticPrior:
         min_count : float
             A class enters a room type's network if present in at least this many of its
             rooms.
-        room_prior, aliases
+        room_prior, aliases, combine
             As in the constructor.
 
         Returns
@@ -786,10 +805,10 @@ class SemanticPrior:
                 f"no room type has a class present in at least min_count={min_count!r} rooms"
             )
         meta = {"source": "from_rooms", "n_rooms": len(parsed), "min_count": min_count}
-        return cls(networks, room_prior=room_prior, aliases=aliases, metadata=meta)
+        return cls(networks, room_prior=room_prior, aliases=aliases, metadata=meta, combine=combine)
 
     @classmethod
-    def default(cls, *, aliases: Mapping[str, str] | None = None) -> SemanticPrior:
+    def default(cls, *, aliases: Mapping[str, str] | None = None, combine: str = "max") -> SemanticPrior:
         """The knowledge base shipped with semsearch, learned from ProcTHOR houses.
 
         Four room types (Bathroom, Bedroom, Kitchen, LivingRoom), learned by
@@ -806,7 +825,7 @@ class SemanticPrior:
         """
         ref = resources.files("semsearch.prior").joinpath("data").joinpath(_DEFAULT_FILE)
         data = json.loads(ref.read_text(encoding="utf-8"))
-        return cls.from_dict(data, aliases=aliases)
+        return cls.from_dict(data, aliases=aliases, combine=combine)
 
     @classmethod
     def uniform(
@@ -823,7 +842,7 @@ class SemanticPrior:
 
     @classmethod
     def from_dict(
-        cls, data: Mapping[str, Any], *, aliases: Mapping[str, str] | None = None
+        cls, data: Mapping[str, Any], *, aliases: Mapping[str, str] | None = None, combine: str = "max"
     ) -> SemanticPrior:
         """A prior from the JSON-ready dict of :meth:`to_dict`."""
         if not isinstance(data, Mapping):
@@ -839,16 +858,17 @@ class SemanticPrior:
             room_prior=data.get("room_prior", "uniform"),
             aliases=aliases,
             metadata=data.get("metadata"),
+            combine=combine,
         )
 
     @classmethod
     def from_json(
-        cls, path: str | os.PathLike[str], *, aliases: Mapping[str, str] | None = None
+        cls, path: str | os.PathLike[str], *, aliases: Mapping[str, str] | None = None, combine: str = "max"
     ) -> SemanticPrior:
         """Load a prior written by :meth:`to_json`."""
         with open(path, encoding="utf-8") as fh:
             data = json.load(fh)
-        return cls.from_dict(data, aliases=aliases)
+        return cls.from_dict(data, aliases=aliases, combine=combine)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready representation (networks as counts and structure)."""
@@ -1021,11 +1041,14 @@ class SemanticPrior:
         Returns
         -------
         float
-            In [0, 1]. The max over the networks ``B_i`` that contain the target and at
-            least one evidence class of ``P(target | E_i restricted to the network)``, by
-            exact inference (sum-product on the tree, equal to pgmpy variable
-            elimination); if ``B_i`` is empty, the target's :meth:`presence_probability`;
-            1 if the target is itself in ``E_i``.
+            In [0, 1]; 1 if the target is itself in ``E_i``. With ``combine='max'``: the
+            max over the networks ``B_i`` that contain the target and at least one
+            evidence class of ``P(target | E_i restricted to the network)``, by exact
+            inference (sum-product on the tree, equal to pgmpy variable elimination); if
+            ``B_i`` is empty, the target's :meth:`presence_probability`. With
+            ``combine='mixture'``: ``sum_k P(k | E_i) P_k(target | E_i restricted to
+            network k)``, ``P_k`` the network's marginal when no evidence class is in it
+            and its ``unseen_probability`` when the target is not.
 
         Raises
         ------
@@ -1065,6 +1088,17 @@ class SemanticPrior:
         ev = self._resolve_evidence(evidence, stacklevel=2)
         if t in ev:
             p = 1.0
+        elif self.combine == "mixture":
+            post = self.room_type_posterior(frozenset(ev))
+            p = 0.0
+            for rt, w in post.items():
+                net = self._networks[rt]
+                if t not in net:
+                    p += w * net.unseen_probability
+                else:
+                    inside = [c for c in ev if c in net]
+                    p += w * (self._infer(rt, t, inside) if inside else net.marginals()[t])
+            p = min(1.0, max(0.0, p))
         else:
             best = -1.0
             for rt, net in self._networks.items():

@@ -57,16 +57,21 @@ __all__ = [
     "scan",
 ]
 
-DEFAULT_TRUE_CLASS_ALPHA: float = 2.0
+DEFAULT_TRUE_CLASS_ALPHA: float = 5.0
 """Dirichlet parameter of the true class in the simulated detector (others 1).
 
-Chosen by Monte Carlo (200 objects per setting, uniform class prior, Bayes updates
-under the same model): with 2.0 a visible object's class passes posterior 0.99 after a
-median of 11 / 15 / 19 frames and a 95th percentile of 18 / 25 / 30 frames for 10 / 50
-/ 172 classes (172: the shipped knowledge base), that is within tens of frames. The
-authors' 1.1 never gets there within 300 frames, 1.5 needs 32-55 frames (median) and
-3.0 only 4-7 (too easy to test uncertainty reduction). ``tests/sim/test_sensors.py``
-checks the claim.
+A detector of middling quality. Over the 40-50 classes of a ProcTHOR house its top-1
+accuracy (the true class has the largest confidence) is about 0.56 (0.81 over 10 classes,
+0.36 over the 172 of the shipped knowledge base), and one frame gives the true class a
+posterior of 0.41 on average (50 classes): no object is confirmed from a single glimpse,
+and a visible object's class passes posterior 0.99 after a median of 2 / 3 / 3 frames (95th
+percentile 3 / 4 / 5) for 10 / 50 / 172 classes (Monte Carlo, 200 objects per setting,
+uniform class prior, Bayes updates under the same model; ``tests/sim/test_sensors.py``
+checks it). Weaker settings break data association, not just slow it: with 2.0 (top-1
+accuracy 0.10 over 45 classes) a detection carries about one nat of class information,
+the class gate cannot keep a toilet's detections from being fused into the paper-towel
+roll standing on it, and the toilet never becomes an object of the map. The authors' 1.1
+never confirms an object within 100 frames.
 """
 
 

@@ -293,7 +293,7 @@ class Simulator:
     success_radius : float
         Largest distance [m] of the declared mean from the true instance (default 1).
     visibility_range : (float, float)
-        [d_min, d_max] [m] of the visibility region (default (0.1, 5.0)).
+        ``(d_min, d_max)`` [m] of the visibility region (default (0.1, 5.0)).
 
     Attributes
     ----------

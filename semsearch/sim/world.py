@@ -418,8 +418,10 @@ class World:
         """A random start pose ``(x, y, yaw)`` [m, m, rad] in navigable free space.
 
         The position is the centre of a cell drawn uniformly from
-        :meth:`navigable_mask` (at least ``robot_radius`` from obstacles, in the main
-        connected component), the yaw uniform in [-pi, pi).
+        ``navigable_mask(robot_radius + resolution / sqrt(2))``: its centre lies that far
+        from every obstacle cell's centre, so the robot's disc clears every obstacle cell
+        (a square reaches up to half its diagonal closer than its centre), in the main
+        connected component. The yaw is uniform in [-pi, pi).
 
         Parameters
         ----------
@@ -434,7 +436,8 @@ class World:
             If no cell is navigable for that radius.
         """
         gen = check_rng(rng)
-        mask = self.navigable_mask(robot_radius)
+        r = check_positive("robot_radius", robot_radius, "m")
+        mask = self.navigable_mask(r + self.occupancy.resolution / math.sqrt(2.0))
         cells = np.flatnonzero(mask)
         if cells.size == 0:
             raise ValueError(

@@ -13,6 +13,7 @@ from scipy.stats import chi2
 
 from semsearch.mapping.detector import DirichletDetectorModel
 from semsearch.mapping.objects import (
+    DEFAULT_MIN_CLASS_OVERLAP,
     MIN_RANGE,
     MapObject,
     ObjectMap,
@@ -746,10 +747,12 @@ def test_objects_seen_in_one_frame_are_never_merged() -> None:
 
 
 @pytest.mark.parametrize("merge", [True, False])
-def test_a_class_gate_duplicate_rejoins_its_object(merge) -> None:
+def test_a_class_gate_duplicate_does_not_capture_its_objects_detections(merge) -> None:
     """A sharp detector's confidently wrong detection fails the class gate of its object and
-    starts a duplicate wherever it lies; class-ambiguous detections then go to the duplicate
-    (nearer, broader) until its class belief is compatible again, and it merges back."""
+    starts a duplicate wherever it lies. Later detections are assigned by position *and*
+    class: one that favours the object's class goes to the object even when it lies at the
+    duplicate (the class term of the cost outweighs the small d2 difference), one that
+    confirms the wrong class goes to the duplicate."""
     sharp = DirichletDetectorModel(alphas=np.ones((3, 3)) + 4 * np.eye(3))
     pose = np.zeros(3)
     a = _mo(id=0, mean=[3.0, 1.0], cov=np.eye(2) * 0.01**2, class_probs=[1 - 2e-12, 1e-12, 1e-12],
@@ -759,17 +762,13 @@ def test_a_class_gate_duplicate_rejoins_its_object(merge) -> None:
     assert sharp.update([1 / 3] * 3, wrong) @ a.class_probs < om.min_class_overlap
     res = om.update([_det(h(np.array([3.03, 1.0]), pose), wrong)], pose, POSE_COV, time=1.0)
     assert res.created == (1,)  # the duplicate
-    ambiguous = [0.6, 0.2, 0.2]
-    res = om.update([_det(h(np.asarray(om[1].mean), pose), ambiguous)], pose, POSE_COV, time=2.0)
-    assert res == ObjectMapUpdate(created=(), updated=(1,), assignment=(1,))
-    assert om[1].class_probs @ om[0].class_probs < om.min_class_overlap  # not yet compatible
-    res = om.update([_det(h(np.asarray(om[1].mean), pose), ambiguous)], pose, POSE_COV, time=3.0)
-    if merge:
-        assert res == ObjectMapUpdate(created=(), updated=(0,), assignment=(0,), merged=((0, 1),))
-        assert len(om) == 1 and om[0].n_observations == 273 and om[0].class_probs[0] > 0.999
-        assert np.linalg.norm(om[0].mean - [3.0, 1.0]) < 0.01
-    else:
-        assert res.updated == (1,) and len(om) == 2
+    favours_a = [0.6, 0.2, 0.2]
+    at_dup = h(np.asarray(om[1].mean), pose)
+    res = om.update([_det(at_dup, favours_a)], pose, POSE_COV, time=2.0)
+    assert res.updated == (0,) and res.assignment == (0,)
+    assert om[0].n_observations == 271 and om[1].n_observations == 1
+    res = om.update([_det(at_dup, wrong)], pose, POSE_COV, time=3.0)
+    assert res.updated == (1,) and om[1].n_observations == 2 and len(om) == 2
 
 
 def test_class_incompatible_objects_are_not_merged() -> None:
@@ -813,3 +812,61 @@ def test_gate_parameter_errors_and_defaults() -> None:
     assert single.new_object_gate == single.gate == pytest.approx(chi2.ppf(0.99, 2))
     assert ObjectMap.from_objects(("a",), [], new_object_gate_probability=0.9999).new_object_gate == (
         pytest.approx(chi2.ppf(0.9999, 2)))
+
+
+def _pair_cost(det: Detection, obj: MapObject, pose: np.ndarray, pose_cov: np.ndarray,
+               model: DirichletDetectorModel) -> tuple[float, float]:
+    """(d2, class overlap) of one pair, computed independently of the association code
+    (numerical Jacobians, explicit innovation covariance)."""
+    m = np.asarray(obj.mean, float)
+    eps = 1e-6
+    k1 = np.column_stack([(h(m + eps * e, pose) - h(m - eps * e, pose)) / (2 * eps) for e in np.eye(2)])
+    k2 = np.column_stack([(h(m, pose + eps * e) - h(m, pose - eps * e)) / (2 * eps) for e in np.eye(3)])
+    s = k1 @ np.asarray(obj.cov) @ k1.T + k2 @ pose_cov @ k2.T + np.asarray(det.meas_cov)
+    dz = np.array([det.range, det.bearing]) - h(m, pose)
+    dz[1] = (dz[1] + np.pi) % (2 * np.pi) - np.pi
+    q = model.update(np.full(model.n_classes, 1.0 / model.n_classes), det.confidences)
+    return float(dz @ np.linalg.solve(s, dz)), float(q @ np.asarray(obj.class_probs))
+
+
+@given(seed=st.integers(0, 2**31 - 1))
+def test_clutter_assignment_is_the_joint_maximum_likelihood(seed) -> None:
+    """Brute force over every assignment: in a cluster of small objects of different classes
+    (all inside each other's gates), associate picks the feasible assignment with the most
+    pairs and, among those, the least total d2 - 2 log(overlap)."""
+    import itertools
+
+    rng = np.random.default_rng(seed)
+    n_cls = 5
+    model = DirichletDetectorModel.symmetric(n_cls, 5.0)
+    pose = np.array([0.0, 0.0, 0.2])
+    objs = []
+    for i in range(3):
+        probs = np.full(n_cls, 0.02)
+        probs[i] = 1.0 - 0.02 * (n_cls - 1)
+        objs.append(_mo(id=i, mean=[2.0 + rng.uniform(-0.15, 0.15), 0.5 + rng.uniform(-0.15, 0.15)],
+                        cov=np.eye(2) * 0.02**2, class_probs=probs))
+    dets = []
+    for i in rng.permutation(3):
+        z = h(np.asarray(objs[i].mean) + rng.normal(0, 0.05, 2), pose)
+        dets.append(Detection(range=z[0], bearing=z[1], meas_cov=np.diag([8e-4, 0.01]),
+                              confidences=model.sample(int(i), rng=rng)))
+    gate = chi2.ppf(0.99, 2)
+    cost = np.full((3, 3), np.inf)
+    for a, d in enumerate(dets):
+        for b, o in enumerate(objs):
+            d2, ov = _pair_cost(d, o, pose, POSE_COV, model)
+            if d2 <= gate and ov >= DEFAULT_MIN_CLASS_OVERLAP:
+                cost[a, b] = d2 - 2.0 * np.log(ov)
+    best = None
+    for perm in itertools.permutations(range(3)):
+        pairs = [(a, perm[a]) for a in range(3) if np.isfinite(cost[a, perm[a]])]
+        key = (-len(pairs), sum(cost[a, b] for a, b in pairs))
+        if best is None or key < best[0]:
+            best = (key, dict(pairs))
+    got = associate(dets, objs, pose, POSE_COV, detector_model=model).tolist()
+    assert best is not None
+    got_pairs = {a: b for a, b in enumerate(got) if b >= 0}
+    got_key = (-len(got_pairs), sum(cost[a, b] for a, b in got_pairs.items()))
+    assert got_key[0] == best[0][0]
+    assert got_key[1] == pytest.approx(best[0][1], rel=1e-6, abs=1e-6)

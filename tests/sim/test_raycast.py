@@ -52,7 +52,9 @@ def check_rays(grid, origin, angles, max_range, stop_unknown):
         if ri < max_range:  # the ray really enters a blocking cell at ri
             p = origin + (ri + 1e-4 * grid.resolution) * d
             assert blocked_at(grid, np.array([p, origin]), stop_unknown)[: 1 + (ri == 0)].any(), (a, ri)
-        far += rb - ri > step  # only a corner clipped by less than one sample step
+        # only a corner clipped by less than one sample step (1 % slack: far from the
+        # origin, world coordinates round cell boundaries by more than 1e-9 of a step)
+        far += rb - ri > 1.01 * step
     assert far <= 0.01 * len(angles) + 1
     return r
 
@@ -221,3 +223,21 @@ def test_errors_name_the_argument():
         cast_rays(np.zeros((3, 3)), [0.1, 0.1], [0.0], 1.0)
     with pytest.raises(ValueError, match="see_through"):
         lines_of_sight(g, [0.1, 0.1], [0.2, 0.2], see_through=[1.0, 2.0])
+
+
+def test_boundary_cases_found_by_hypothesis():
+    """Measure-zero cases pinned: a segment touching the grid only at its end or at a
+    corner it grazes is blocked by that cell (the closed segment); a ray at a denormal
+    angle along a cell row behaves as the axis-parallel ray its points round to."""
+    wall = OccupancyGrid(data=np.ones((1, 1), np.int8), resolution=0.1)
+    assert not line_of_sight(wall, [0.0, -0.01], [0.0, 0.0])  # ends on the cell's corner
+    assert not line_of_sight(wall, [-0.1, 0.1], [0.1, -0.1])  # grazes the lower-left corner
+    assert line_of_sight(wall, [-0.1, 0.1], [0.1, -0.1 - 1e-6]) == line_of_sight(
+        wall, [-0.1, 0.1 - 1e-3], [0.1, -0.1 - 1e-3]
+    )  # a miss stays a miss
+    assert line_of_sight(wall, [0.0, -0.05], [0.0, -0.01])  # off the grid, never touching it
+    strip = OccupancyGrid(data=np.array([[-1, 1]], np.int8), resolution=0.01, origin=(0.0, 1.0, 0.0))
+    r_tiny = cast_rays(strip, [0.0, 1.0], [-3.831584973109584e-155], 0.02)[0]
+    assert r_tiny == cast_rays(strip, [0.0, 1.0], [0.0], 0.02)[0] == pytest.approx(0.01)
+    far = OccupancyGrid(data=np.array([[-1, 1]], np.int8), resolution=0.01, origin=(128.0, 0.0, 0.0))
+    assert cast_rays(far, [128.0, 0.0], [0.0], 0.02)[0] == pytest.approx(0.01)

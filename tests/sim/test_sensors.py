@@ -152,8 +152,9 @@ def test_class_filter_misses_and_false_positives():
         ObjectDetector(world, [])
 
 
-def test_default_concentration_confirms_within_tens_of_frames():
-    """Monte Carlo of the documented choice: posterior > 0.99 within tens of frames."""
+def test_default_concentration_confirms_within_a_few_frames_but_not_one():
+    """Monte Carlo of the documented choice: posterior > 0.99 within a few frames, never
+    from the first frame alone (over a house-sized vocabulary and more)."""
     n_classes = 172  # the shipped knowledge base's vocabulary
     model = DirichletDetectorModel.symmetric(n_classes, DEFAULT_TRUE_CLASS_ALPHA)
     rng = np.random.default_rng(11)
@@ -169,7 +170,8 @@ def test_default_concentration_confirms_within_tens_of_frames():
                 break
         frames.append(n_frames)
     frames = np.array(frames)
-    assert np.median(frames) <= 30 and np.mean(frames <= 50) >= 0.95
+    assert np.median(frames) <= 4 and np.mean(frames <= 8) >= 0.95
+    assert frames.min() >= 2
     # the authors' 1.1 would not do it within 100 frames
     weak = DirichletDetectorModel.symmetric(n_classes, 1.1)
     post = np.full(n_classes, 1.0 / n_classes)

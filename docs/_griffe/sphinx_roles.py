@@ -1,9 +1,10 @@
 """Griffe extension: Sphinx roles in docstrings -> mkdocstrings cross-references.
 
-``:func:`~semsearch.mapping.segment_rooms``` becomes
-``[segment_rooms][semsearch.mapping.rooms.segment_rooms]`` when the target is an object of
-the loaded package that the API pages render (public path, has a docstring); anything else (numpy, scipy, private kernels) becomes a code span, so
-the strict build never sees a dangling reference.
+A role such as ``:func:`~semsearch.mapping.segment_rooms``` becomes a link to
+``semsearch.mapping.rooms.segment_rooms`` when the target is an object of the loaded
+package that the API pages render (public path, has a docstring); anything else (numpy,
+scipy, private kernels) becomes a code span, so the strict build never sees a dangling
+reference.
 """
 
 from __future__ import annotations

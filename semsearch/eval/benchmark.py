@@ -342,19 +342,15 @@ def run_spec(spec: EpisodeSpec, record_trace: bool = True, combine: str | None =
     """
     world = load_world(spec.source, (spec.target,))
     start = start_pose(world, spec.source, spec.start_index, spec.target)
-    tracer = None
-    if record_trace:
-        from semsearch.eval.metrics import SlamTracer
-
-        tracer = SlamTracer(world)
     prior = None if combine is None or spec.method in ("frontier", "oracle") else _prior(combine)
     res = run_episode(
-        world, start, spec.target, spec.method, spec.seed, spec.time_budget, on_step=tracer, prior=prior
+        world, start, spec.target, spec.method, spec.seed, spec.time_budget, prior=prior,
+        record_trace=record_trace,
     )
     row: dict[str, Any] = {"key": spec.key, **asdict(spec), "start": start.tolist(), **res.to_dict()}
-    if tracer is not None:
-        row["trace"] = tracer.trace
-        row["snapshots"] = tracer.snapshots
+    if not record_trace:
+        row.pop("trace", None)
+        row.pop("snapshots", None)
     return row
 
 

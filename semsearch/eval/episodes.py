@@ -46,6 +46,11 @@ class EpisodeResult:
     collisions: int
     n_objects: int
     declared: dict[str, Any] | None
+    #: Per-second semantic SLAM metrics (:class:`~semsearch.eval.metrics.SlamTracer`'s
+    #: ``trace``) when run with ``record_trace=True``, else None.
+    trace: dict[str, list[Any]] | None = None
+    #: The tracer's snapshots (object Gaussians and room-type posteriors), or None.
+    snapshots: list[dict[str, Any]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out = {f: getattr(self, f) for f in self.__dataclass_fields__}
@@ -93,6 +98,7 @@ def run_episode(
     params: SearchParams | None = None,
     config: AgentConfig | None = None,
     on_step: Callable[[Observation, Command, SearchAgent, dict[str, Any]], None] | None = None,
+    record_trace: bool = False,
 ) -> EpisodeResult:
     """Run one episode and return its result.
 
@@ -119,6 +125,9 @@ def run_episode(
     on_step : callable, optional
         Called after every step as ``on_step(observation, command, agent, info)``
         (progress bars, recordings).
+    record_trace : bool
+        Record the semantic SLAM metrics once per second of simulated time (against the
+        world's true objects) into ``EpisodeResult.trace`` and ``.snapshots``.
     """
     check_positive("time_budget", time_budget, "s")
     if method not in (*METHODS, "oracle"):
@@ -135,11 +144,18 @@ def run_episode(
             prior = SemanticPrior.default()
         agent = make_agent(method, target, names, prior=prior, params=params, config=config, rng=seed)
     sim = Simulator(world, start, rng=seed, target=target, classes=names, time_budget=time_budget)
+    tracer = None
+    if record_trace:
+        from semsearch.eval.metrics import SlamTracer
+
+        tracer = SlamTracer(world)
     t0 = time.perf_counter()
     obs = sim.reset(seed=seed)
     while True:
         cmd = agent.step(obs)
         nxt, info = sim.step(cmd)
+        if tracer is not None:
+            tracer(obs, cmd, agent, info)
         if on_step is not None:
             on_step(obs, cmd, agent, info)
         obs = nxt
@@ -176,4 +192,6 @@ def run_episode(
         collisions=int(res.collisions),
         n_objects=0 if fused is None else len(fused.objects),
         declared=declared,
+        trace=None if tracer is None else tracer.trace,
+        snapshots=None if tracer is None else tracer.snapshots,
     )

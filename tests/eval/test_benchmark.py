@@ -240,3 +240,21 @@ def test_dask_distributed_executor(serial, world_file):
         got = run_benchmark([(world_file, ["Television"])], ["full", "frontier"], starts=2, seeds=1,
                             time_budget=60.0, executor=client.get_executor(), record_trace=False)
     assert [_episode_fields(r) for r in got.rows] == [_episode_fields(r) for r in res.rows]
+
+
+def test_rows_carry_the_per_second_slam_trace(world_file):
+    """record_trace: run_episode's EpisodeResult (and so every sweep row) holds the semantic
+    SLAM metrics once per simulated second, against the world's true objects."""
+    row = bm.run_spec(EpisodeSpec(world_file, "Television", "full", 0, 0, 30.0), record_trace=True)
+    trace = row["trace"]
+    times = np.array(trace["time"])
+    assert len(times) >= 3 and np.allclose(np.diff(times[:-1]), 1.0)  # plus the last frame
+    assert 0.0 < times[-1] - times[-2] <= 1.0 + 1e-9
+    assert {len(v) for v in trace.values()} == {len(times)}
+    assert trace["n_objects"][-1] == row["n_objects"]
+    assert row["snapshots"] and row["snapshots"][-1]["time"] == pytest.approx(row["sim_time"], abs=0.2)
+    json.dumps(bm._clean(row), allow_nan=False)
+    plain = bm.run_spec(EpisodeSpec(world_file, "Television", "full", 0, 0, 30.0), record_trace=False)
+    assert "trace" not in plain
+    assert _episode_fields({k: v for k, v in row.items() if k not in ("trace", "snapshots")}) == \
+        _episode_fields(plain)  # tracing only reads the episode

@@ -45,7 +45,7 @@ import platform
 import zlib
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -161,7 +161,8 @@ def _load_world(source: str, ensure: tuple[str, ...]) -> Any:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ValueError(f"source {source!r} is not a JSON file: {exc}") from exc
     if isinstance(doc, dict) and "rooms" in doc and "walls" in doc:
-        return World.from_procthor(doc)
+        # ProcTHOR houses carry no name: the file's stem tells the tables which house it was.
+        return replace(World.from_procthor(doc), name=path.stem)
     return World.from_scenario(path)
 
 

@@ -42,13 +42,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage as ndi
-from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from semsearch._validation import _short, check_nonnegative, check_positive
 from semsearch.mapping.grid import FREE
 from semsearch.sim import traversable_mask, visibility_region
-from semsearch.sim.robot import disc_collides
+from semsearch.sim.robot import disc_collides, wrap_angle
+from semsearch.sim.simulator import grid_graph
 from semsearch.types import Command, Declaration, Observation
 
 __all__ = ["OracleAgent", "make_oracle"]
@@ -57,43 +57,6 @@ __all__ = ["OracleAgent", "make_oracle"]
 _HORIZON = 0.5
 #: [m] added to the robot radius in that check (pose belief error).
 _POSE_SLACK = 0.03
-
-
-def _wrap(a: float) -> float:
-    return math.remainder(a, 2.0 * math.pi)
-
-
-def _grid_graph(
-    trav: NDArray[np.bool_], start: tuple[int, int], cost: NDArray[np.float64] | None = None
-) -> csr_matrix:
-    """The 8-connected graph of ``trav`` (steps 1 and sqrt 2 cells, no diagonal step past a
-    blocked orthogonal neighbour; the start cell may leave even if not traversable), the
-    rule of :func:`semsearch.sim.geodesic_distance`; a step's length is multiplied by the
-    mean ``cost`` of its two cells when given."""
-    h, w = trav.shape
-    src_ok = trav.copy()
-    src_ok[start] = True
-    pad = np.zeros((h + 2, w + 2), dtype=bool)
-    pad[1:-1, 1:-1] = trav
-    flat = np.arange(h * w).reshape(h, w)
-    rows, cols, wts = [], [], []
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if dr == 0 and dc == 0:
-                continue
-            ok = src_ok & pad[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
-            if dr and dc:
-                ok &= pad[1 + dr : 1 + dr + h, 1 : 1 + w] & pad[1 : 1 + h, 1 + dc : 1 + dc + w]
-            rr, cc = np.nonzero(ok)
-            rows.append(flat[rr, cc])
-            cols.append(flat[rr + dr, cc + dc])
-            step = np.full(rr.size, math.sqrt(2.0) if dr and dc else 1.0)
-            if cost is not None:
-                step *= 0.5 * (cost[rr, cc] + cost[rr + dr, cc + dc])
-            wts.append(step)
-    return csr_matrix(
-        (np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    )
 
 
 class OracleAgent:
@@ -287,7 +250,7 @@ class OracleAgent:
         # corners), at a price that keeps the path near the geodesic.
         clear = ndi.distance_transform_edt(free) * res
         cost = 1.0 + self.clearance_cost * (clear < self.robot_radius + self.clearance)
-        graph = _grid_graph(trav, start, cost)
+        graph = grid_graph(trav, start, cost)
         dist, pred = dijkstra(graph, directed=True, indices=flat, return_predecessors=True)
         cand = np.flatnonzero(goal.ravel())
         if cand.size == 0 or not np.isfinite(dist[cand]).any():
@@ -347,7 +310,7 @@ class OracleAgent:
         dist = math.hypot(tx - x, ty - y)
         if dist < 0.02:
             return 0.0, 0.0
-        alpha = _wrap(math.atan2(ty - y, tx - x) - yaw)
+        alpha = wrap_angle(math.atan2(ty - y, tx - x) - yaw)
         if abs(alpha) > math.pi / 3:
             return 0.0, math.copysign(min(self.max_omega, 2.0 * abs(alpha)), alpha)
         v = min(self.max_v, dist) * max(math.cos(alpha), 0.0)

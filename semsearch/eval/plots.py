@@ -192,13 +192,18 @@ def plot_covariance_optimality(traces: Sequence[Mapping[str, Any]], path: str | 
 # --------------------------------------------------------------------------- snapshots
 
 
-def _snapshot_objects(name: str, snap: Any) -> tuple[float, _F, _F]:
-    """``(time, means (n, 2), covs (n, 2, 2))`` of a snapshot dict."""
+def _check_snapshot(name: str, snap: Any, key: str) -> None:
+    """Raise unless ``snap`` is a snapshot dict holding ``time`` and ``key``."""
     if not isinstance(snap, Mapping):
         raise TypeError(f"{name} must be a snapshot dict, got {_short(snap)} ({type(snap).__name__})")
-    for key in ("time", "objects"):
-        if key not in snap:
-            raise ValueError(f"{name} lacks the key {key!r}; it has {sorted(snap)!r}")
+    for k in ("time", key):
+        if k not in snap:
+            raise ValueError(f"{name} lacks the key {k!r}; it has {sorted(snap)!r}")
+
+
+def _snapshot_objects(name: str, snap: Any) -> tuple[float, _F, _F]:
+    """``(time, means (n, 2), covs (n, 2, 2))`` of a snapshot dict."""
+    _check_snapshot(name, snap, "objects")
     t = snap["time"]
     if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name}['time'] must be a number [s], got {_short(t)}")
@@ -318,11 +323,7 @@ def plot_bells(
 
 
 def _posteriors(name: str, snap: Any) -> tuple[float, dict[str, dict[str, float]]]:
-    if not isinstance(snap, Mapping):
-        raise TypeError(f"{name} must be a snapshot dict, got {_short(snap)} ({type(snap).__name__})")
-    for key in ("time", "room_posteriors"):
-        if key not in snap:
-            raise ValueError(f"{name} lacks the key {key!r}; it has {sorted(snap)!r}")
+    _check_snapshot(name, snap, "room_posteriors")
     posts = snap["room_posteriors"]
     if not isinstance(posts, Mapping):
         raise TypeError(f"{name}['room_posteriors'] must be a dict, got {_short(posts)}")

@@ -132,6 +132,45 @@ def visibility_region(world: Any, obj: Any, d_min: float = 0.1, d_max: float = 5
     return out
 
 
+def grid_graph(
+    traversable: NDArray[np.bool_], start_rc: Sequence[int], cost: NDArray[np.float64] | None = None
+) -> csr_matrix:
+    """The 8-connected graph over the cells of ``traversable`` (flat index ``r * W + c``).
+
+    Steps of 1 and sqrt(2) cells between traversable cells, a diagonal step only when
+    both orthogonal neighbours are traversable; the start cell may leave even if it is not
+    traversable. With ``cost`` (H, W), a step's length is multiplied by the mean cost of
+    its two cells. The rule of :func:`geodesic_distance`, shared with the oracle.
+    """
+    trav = np.asarray(traversable, dtype=bool)
+    h, w = trav.shape
+    src_ok = trav.copy()
+    src_ok[int(start_rc[0]), int(start_rc[1])] = True
+    pad = np.zeros((h + 2, w + 2), dtype=bool)
+    pad[1:-1, 1:-1] = trav
+    flat = np.arange(h * w).reshape(h, w)
+    rows: list[NDArray[np.intp]] = []
+    cols: list[NDArray[np.intp]] = []
+    wts: list[NDArray[np.float64]] = []
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr == 0 and dc == 0:
+                continue
+            ok = src_ok & pad[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
+            if dr != 0 and dc != 0:
+                ok &= pad[1 + dr : 1 + dr + h, 1 : 1 + w] & pad[1 : 1 + h, 1 + dc : 1 + dc + w]
+            rr, cc = np.nonzero(ok)
+            rows.append(flat[rr, cc])
+            cols.append(flat[rr + dr, cc + dc])
+            step = np.full(rr.size, math.sqrt(2.0) if dr and dc else 1.0)
+            if cost is not None:
+                step *= 0.5 * (cost[rr, cc] + cost[rr + dr, cc + dc])
+            wts.append(step)
+    return csr_matrix(
+        (np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
+    )
+
+
 def geodesic_distance(
     traversable: NDArray[np.bool_], start_rc: Sequence[int], targets: NDArray[np.bool_], resolution: float
 ) -> float:
@@ -161,30 +200,8 @@ def geodesic_distance(
     goal = np.asarray(targets, dtype=bool) & trav
     if not goal.any():
         return math.inf
-    src_ok = trav.copy()
-    src_ok[r0, c0] = True
-    pad = np.zeros((h + 2, w + 2), dtype=bool)
-    pad[1:-1, 1:-1] = trav
-    flat = np.arange(h * w).reshape(h, w)
-    rows: list[NDArray[np.intp]] = []
-    cols: list[NDArray[np.intp]] = []
-    wts: list[NDArray[np.float64]] = []
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if dr == 0 and dc == 0:
-                continue
-            dst_ok = pad[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
-            ok = src_ok & dst_ok
-            if dr != 0 and dc != 0:
-                ok &= pad[1 + dr : 1 + dr + h, 1 : 1 + w] & pad[1 : 1 + h, 1 + dc : 1 + dc + w]
-            rr, cc = np.nonzero(ok)
-            rows.append(flat[rr, cc])
-            cols.append(flat[rr + dr, cc + dc])
-            wts.append(np.full(rr.size, math.sqrt(2.0) if dr and dc else 1.0))
-    graph = csr_matrix(
-        (np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    )
-    dist = dijkstra(graph, directed=True, indices=flat[r0, c0])
+    graph = grid_graph(trav, (r0, c0))
+    dist = dijkstra(graph, directed=True, indices=r0 * w + c0)
     best = float(np.min(dist[goal.ravel()]))
     return best * float(resolution) if math.isfinite(best) else math.inf
 

@@ -90,10 +90,17 @@ def check_covariance(name: str, value: Any, dim: int, *, allow_singular: bool = 
     """
     arr = as_float_array(name, value, (dim, dim))
     scale = max(float(np.max(np.abs(arr))), 1e-300)
-    if not np.allclose(arr, arr.T, rtol=1e-6, atol=1e-9 * scale):
+    # np.allclose(arr, arr.T, rtol=1e-6, atol=1e-9 * scale), without its overhead: this
+    # runs for every object on every frame.
+    if not np.all(np.abs(arr - arr.T) <= 1e-9 * scale + 1e-6 * np.abs(arr.T)):
         raise ValueError(f"{name} must be symmetric, got {_short(arr.tolist())}")
     sym = 0.5 * (arr + arr.T)
-    eig = np.linalg.eigvalsh(sym)
+    if dim == 2:  # closed form of the smaller eigenvalue
+        a, b, d = float(sym[0, 0]), float(sym[0, 1]), float(sym[1, 1])
+        low = 0.5 * (a + d) - math.hypot(0.5 * (a - d), b)
+        eig = np.array([low, a + d - low])
+    else:
+        eig = np.linalg.eigvalsh(sym)
     tol = 1e-12 * scale
     if eig[0] < -tol or (not allow_singular and eig[0] <= tol):
         kind = "positive semi-definite" if allow_singular else "positive definite"

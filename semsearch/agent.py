@@ -30,17 +30,27 @@ Decided here where the paper is silent:
 - **Unreachable goals.** A plan whose start value is 0 reaches no reward. For REDUCE
   UNCERTAINTY the object is set aside (``unreachable_objects``, for ``unreachable_retry``
   seconds: the map grows, and a region that lay in unknown space may open) and the goal is formed
-  again without it; for EXPLORE the frontier cells of the goal are marked exhausted.
+  again without it; for EXPLORE the frontier cells of the goal are set aside as well, and
+  tried again after ``unreachable_retry`` if the map has grown meanwhile (exhausted for
+  good otherwise). While only such frontiers are left the robot looks around; it does not
+  give up (a robot that starts in a pocket sees the way out only after turning).
 - **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
   from there (an opening the sensor cannot see through) is marked exhausted and dropped.
   With every frontier exhausted and no candidate left, the mission ends FAILED.
 - **Confirmation before declaring.** A class belief above 1 - epsilon is not enough: the
   object must also have been detected in ``confirm_hits`` frames in which it was a
-  candidate in view (M-of-N confirmation, as trackers confirm tracks). Where objects
-  crowd (five small things on a side table), a detector's rare confused detection can start
-  a duplicate whose class is the wrong one and a second one can make it certain; such a
-  duplicate is missed in the frames that see the real object, and is set aside
-  (``rejected_objects``) after ``reject_misses`` misses.
+  candidate in view, and in at least ``confirm_rate`` of those frames (M-of-N
+  confirmation, as trackers confirm tracks). Where objects crowd (five small things on a
+  side table), a detector's rare confused detection can start a duplicate whose class is
+  the wrong one; the class-aware association then feeds it the confused detections of its
+  neighbour (a selection effect), and a few make it certain. Such a duplicate sits where
+  the real object is, often in cells the map shows occupied (a painting on a wall, a cup
+  on a table), so "in view" cannot rest on the map's line of sight alone: a frame counts
+  as a miss also when the candidate was detected twice in the last ``hit_memory`` and the
+  frame detects an object within ``neighbour_radius`` of it but not it, or the robot
+  stands where it last detected it. A candidate missed far more often than detected is set aside
+  (``rejected_objects``) after ``reject_misses`` misses. In the shared ProcTHOR houses
+  these duplicates were most of the false declarations.
 - **Determinism.** The solver's budget per cycle is a number of LRTDP trials
   (``max_trials``), not wall time, so the same observations give the same commands.
   ``plan_time_budget`` adds a wall-clock cap for real robots (at the price of determinism).
@@ -152,10 +162,26 @@ class AgentConfig:
     reject_misses : int
         A candidate that was in view but not detected this many times, and more than
         twice as often as it was detected, is set aside (``rejected_objects``): a
-        duplicate built from a few confused detections of another object.
+        duplicate built from a few confused detections of another object. One never
+        detected in this mission (from an earlier map) is only set aside for
+        ``unreachable_retry``: the map's line of sight is not the detector's.
     look_timeout : float
         A confident object that the robot has stood looking at (in its visibility region)
         this long without confirming it is set aside too [s].
+    neighbour_radius : float
+        A candidate detected twice in the last ``hit_memory`` and well inside the
+        detector's range (1 m short of its end) and field of view (0.15 rad inside its
+        edges) is missed too in a frame that detects another object within this distance
+        of it [m] but not the candidate (0 = off).
+    confirm_rate : float
+        Declare only while the candidate was detected in at least this fraction of the
+        frames in which it was a candidate in view (hits / (hits + misses)), in [0, 1].
+    hit_memory, hit_memory_radius : float
+        An object detected twice in the last ``hit_memory`` [s], the last time from within
+        ``hit_memory_radius`` [m] of the robot's position, counts as in view (when in range
+        and in the field of view) even where the map shows no line of sight: a duplicate
+        born from another object's confused detections often sits in a wall or in
+        furniture, and is detected once in ten frames from where the robot stands.
     commitment : float
         Exploring, the reward within ``commitment_radius`` of where the last plan was
         heading is multiplied by this factor (>= 1; 1 = none), so a new plan switches to
@@ -167,8 +193,8 @@ class AgentConfig:
         An object set aside as unreachable is tried again after this long [s].
     candidate_boost, candidate_radius : float
         Exploring while a likely target (p > tau) is known but out of reach, frontier
-        reward within ``candidate_radius`` [m] of it is multiplied by
-        ``1 + candidate_boost * p`` (>= 0; 0 = off).
+        reward at distance d [m] from it is multiplied by
+        ``1 + candidate_boost * p * exp(-d / candidate_radius)`` (>= 0; 0 = off).
     """
 
     robot_radius: float = 0.18
@@ -191,6 +217,10 @@ class AgentConfig:
     confirm_hits: int = 3
     reject_misses: int = 10
     look_timeout: float = 20.0
+    hit_memory: float = 3.0
+    hit_memory_radius: float = 0.3
+    neighbour_radius: float = 0.75
+    confirm_rate: float = 0.75
     commitment: float = 2.0
     commitment_radius: float = 1.0
     unreachable_retry: float = 30.0
@@ -214,6 +244,11 @@ class AgentConfig:
         ):
             check_positive(name, getattr(self, name), unit)
         check_nonnegative("clearance", self.clearance, "m")
+        check_nonnegative("hit_memory", self.hit_memory, "s")
+        check_nonnegative("hit_memory_radius", self.hit_memory_radius, "m")
+        check_nonnegative("neighbour_radius", self.neighbour_radius, "m")
+        if not (isinstance(self.confirm_rate, (int, float)) and 0.0 <= self.confirm_rate <= 1.0):
+            raise ValueError(f"confirm_rate must lie in [0, 1], got {self.confirm_rate!r}")
         check_nonnegative("candidate_boost", self.candidate_boost)
         if not (isinstance(self.commitment, (int, float)) and math.isfinite(self.commitment)
                 and self.commitment >= 1.0):
@@ -393,6 +428,9 @@ class SearchAgent:
         self._status = MissionStatus.EXPLORE
         self._declared: Declaration | None = None
         self._exhausted: NDArray[np.bool_] | None = None
+        # Frontier cells no plan reached, set aside until unreachable_retry has passed:
+        # (mask, since [s], known cells of the map then).
+        self._blocked: tuple[NDArray[np.bool_], float, int] | None = None
         #: Objects whose goal had no reachable reward, tried again after ``unreachable_retry``.
         self.unreachable_objects: set[int] = set()
         self._unreachable_at: dict[int, float] = {}
@@ -403,6 +441,8 @@ class SearchAgent:
         self._heading_to: NDArray[np.float64] | None = None  # end of the last EXPLORE path
         self._misses: dict[int, int] = {}
         self._seen_now: set[int] = set()
+        self._last_hit: dict[int, tuple[float, NDArray[np.float64], float]] = {}
+        self._now = 0.0
         self._probs = np.zeros(0)
         self._pose = np.zeros(3)
         self._history: list[tuple[float, NDArray[np.float64], float]] = []
@@ -456,8 +496,14 @@ class SearchAgent:
         pose_cov = np.asarray(obs.pose_cov, dtype=np.float64)
         self._pose = pose
         self._retry_unreachable(obs.time)
+        self._retry_blocked(obs.time, grid)
         change = self._objects.update(list(obs.detections), pose, pose_cov, obs.time)
         self._seen_now = {i for i in change.assignment if i >= 0}
+        for i in self._seen_now:
+            last = self._last_hit.get(i)
+            # (time, pose) of this hit, and the time of the one before it
+            self._last_hit[i] = (float(obs.time), pose.copy(), -math.inf if last is None else last[0])
+        self._now = float(obs.time)
         rooms = self._update_rooms(grid)
         self._fused = FusedMap.fuse(
             grid, self._objects.objects, rooms, classes=self._objects.classes, stamp=obs.time
@@ -529,6 +575,7 @@ class SearchAgent:
             return None
         cfg = self.config
         found = None
+        seen_xy = np.array([o.mean for o in fused.objects if o.id in self._seen_now]).reshape(-1, 2)
         for i in np.argsort(-probs, kind="stable"):
             if probs[i] <= 1.0 - self.params.epsilon:
                 break
@@ -537,44 +584,92 @@ class SearchAgent:
                 continue
             if obj.id in self._seen_now:  # a detection: in view, whatever the map says
                 self._hits[obj.id] = self._hits.get(obj.id, 0) + 1
-            elif self._in_view(obj, fused.grid):
+            elif self._in_view(obj, fused.grid, seen_xy):
                 self._misses[obj.id] = self._misses.get(obj.id, 0) + 1
             else:
                 continue
             hits, misses = self._hits.get(obj.id, 0), self._misses.get(obj.id, 0)
             if misses >= cfg.reject_misses and misses > 2 * hits:
-                self.rejected_objects.add(obj.id)
+                if hits == 0:
+                    # Never detected in this mission (an earlier map's object): the map may
+                    # show a line of sight where there is none. Look from elsewhere later.
+                    self._set_unreachable(obj.id, self._now)
+                    self._misses[obj.id] = 0
+                else:
+                    self.rejected_objects.add(obj.id)
                 self._planned = False  # form the goal again without it
                 continue
             seen = obj.id in self._seen_now and self._in_range(obj)
-            if found is None and seen and hits >= cfg.confirm_hits:
+            rate_ok = hits >= cfg.confirm_rate * (hits + misses)
+            if found is None and seen and hits >= cfg.confirm_hits and rate_ok:
                 found = (obj, float(probs[i]))
         return found
 
-    def _in_view(self, obj: Any, grid: OccupancyGrid) -> bool:
+    def _in_view(self, obj: Any, grid: OccupancyGrid, seen_xy: NDArray[np.float64] | None = None) -> bool:
         """Should the detector see ``obj`` now? In range and in the field of view, and
-        either the robot's cell is in the object's visibility region on the map or the
-        line to a point 0.35 m short of the object is clear (an object on furniture sits in
-        cells the map shows occupied or unknown, which may empty its region)."""
+
+        - the robot's cell is in the object's visibility region on the map, or the line to
+          a point 0.35 m short of the object is clear (an object on furniture sits in cells
+          the map shows occupied or unknown, which may empty its region); or
+        - it is being detected now and then (twice in the last ``hit_memory``), and either
+          the robot stands within ``hit_memory_radius`` of where it last detected it, or
+          this frame detects an object within ``neighbour_radius`` of it (rows ``seen_xy``)
+          well inside the detector's range and field of view.
+
+        The second clause holds for what the map cannot show, such as a duplicate that sits
+        in a wall or in furniture and takes one of its neighbour's detections in a few. It
+        asks for recent detections because one may be another object's, and a real object
+        hidden behind its neighbour (a TV behind the edge of its stand) is never detected.
+        """
         if not self._in_range(obj):
             return False
+        cfg = self.config
         x, y, yaw = (float(v) for v in self._pose)
         dx, dy = float(obj.mean[0]) - x, float(obj.mean[1]) - y
-        if abs(_wrap(math.atan2(dy, dx) - yaw)) > 0.5 * self.config.detector_fov:
+        bearing = abs(_wrap(math.atan2(dy, dx) - yaw))
+        if bearing > 0.5 * cfg.detector_fov:
             return False
         dist = math.hypot(dx, dy)
+        last = self._last_hit.get(obj.id)
+        if last is not None and self._now - last[2] <= cfg.hit_memory:
+            if math.hypot(x - float(last[1][0]), y - float(last[1][1])) <= cfg.hit_memory_radius:
+                return True
+            inside = dist <= cfg.visibility_range[1] - 1.0 and bearing <= 0.5 * cfg.detector_fov - 0.15
+            if inside and cfg.neighbour_radius > 0.0 and seen_xy is not None and seen_xy.shape[0]:
+                d = np.hypot(seen_xy[:, 0] - obj.mean[0], seen_xy[:, 1] - obj.mean[1])
+                if np.any(d <= cfg.neighbour_radius):
+                    return True
         k = max(0.0, dist - 0.35) / dist if dist > 0.0 else 0.0
         if line_of_sight(grid, (x, y), (x + k * dx, y + k * dy), block_unknown=True):
             return True
         rc = grid.world_to_cell(self._pose[:2])[0]
         if not grid.cell_inside(rc[None])[0]:
             return False
-        d_min, d_max = self.config.visibility_range
+        d_min, d_max = cfg.visibility_range
         return bool(visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
 
     def _set_unreachable(self, object_id: int, now: float) -> None:
         self.unreachable_objects.add(object_id)
         self._unreachable_at[object_id] = float(now)
+
+    def _retry_blocked(self, now: float, grid: OccupancyGrid) -> None:
+        """Frontier cells set aside as unreachable come back after ``unreachable_retry``
+        if the map has grown since (a passage may have opened); otherwise they are
+        exhausted for good."""
+        if self._blocked is None or now - self._blocked[1] < self.config.unreachable_retry:
+            return
+        mask, _, known = self._blocked
+        self._blocked = None
+        if mask.shape == grid.shape and int(np.count_nonzero(grid.data != -1)) <= known:
+            self._mark_exhausted(grid, mask)
+        self._planned = False
+
+    def _block(self, grid: OccupancyGrid, cells: NDArray[np.bool_], now: float) -> None:
+        if self._blocked is not None and self._blocked[0].shape == grid.shape:
+            mask, since, known = self._blocked
+            self._blocked = (mask | cells, since, known)
+        else:
+            self._blocked = (cells.copy(), float(now), int(np.count_nonzero(grid.data != -1)))
 
     def _retry_unreachable(self, now: float) -> None:
         retry = self.config.unreachable_retry
@@ -653,28 +748,23 @@ class SearchAgent:
     def _toward_candidates(self, goal: Goal, grid: OccupancyGrid) -> Goal:
         """Exploring while a likely target (p > tau) is known but cannot be reached or seen
         yet (set aside, or its visibility region lies in unknown space, as for an object
-        from an earlier mission's map): frontier reward within ``candidate_radius`` of it
-        is multiplied by ``1 + candidate_boost * p``, so the robot explores toward it."""
+        from an earlier mission's map): frontier reward at distance d from it is
+        multiplied by ``1 + candidate_boost * p * exp(-d / candidate_radius)``, so the
+        robot explores toward it from anywhere in the map."""
         cfg = self.config
         fused = self._fused
         if fused is None or cfg.candidate_boost == 0.0 or self._probs.size == 0:
             return goal
         reward: NDArray[np.float64] | None = None
-        r = max(1, round(cfg.candidate_radius / grid.resolution))
-        h, w = grid.shape
         for obj, p in zip(fused.objects, self._probs):
             if p <= self.params.tau or obj.id in self.rejected_objects:
                 continue
-            rc = grid.world_to_cell(np.asarray(obj.mean)[None])[0]
-            r0, r1 = max(0, rc[0] - r), min(h, rc[0] + r + 1)
-            c0, c1 = max(0, rc[1] - r), min(w, rc[1] + r + 1)
-            if r0 >= r1 or c0 >= c1:
-                continue
             if reward is None:
                 reward = np.array(goal.reward, dtype=np.float64, copy=True)
-            yy, xx = np.mgrid[r0:r1, c0:c1]
-            near = (yy - rc[0]) ** 2 + (xx - rc[1]) ** 2 <= r * r
-            reward[r0:r1, c0:c1][near] *= 1.0 + cfg.candidate_boost * float(p)
+                rows, cols = np.nonzero(reward > 0.0)
+                xy = grid.cell_to_world(np.column_stack((rows, cols)))
+            d = np.hypot(xy[:, 0] - float(obj.mean[0]), xy[:, 1] - float(obj.mean[1]))
+            reward[rows, cols] *= 1.0 + cfg.candidate_boost * float(p) * np.exp(-d / cfg.candidate_radius)
         return goal if reward is None else replace(goal, reward=reward)
 
     def _committed(self, goal: Goal, grid: OccupancyGrid) -> Goal:
@@ -728,6 +818,10 @@ class SearchAgent:
         edges = detect_frontiers(grid, rooms, min_size)
         ex = self._exhausted
         if ex is None or ex.shape != grid.shape:
+            ex = None
+        if self._blocked is not None and self._blocked[0].shape == grid.shape:
+            ex = self._blocked[0] if ex is None else ex | self._blocked[0]
+        if ex is None:
             return list(edges)
         out = []
         for e in edges:
@@ -778,7 +872,7 @@ class SearchAgent:
         t0 = _time.perf_counter()
         cfg = self.config
         factor = cfg.planning_factor or max(1, round(cfg.robot_radius / grid.resolution))
-        coarse, free = planning_grid(grid, cfg.robot_radius + cfg.clearance, factor)
+        coarse, free = planning_grid(grid, cfg.robot_radius + cfg.clearance, factor, rule="center")
         if not free.any():
             # Nowhere to go yet (the map is too small): turn in place to see more.
             self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "no free planning cell")
@@ -795,21 +889,30 @@ class SearchAgent:
                 reward_builder=self._reward_builder,
             )
             self._goal = goal
+            coarse_g, free_g = coarse, free
             if goal.status is MissionStatus.DONE:
                 obj = next(o for o in self._fused.objects if o.id == goal.object_id)  # type: ignore[union-attr]
                 # Confident but not confirmed in view (a map from an earlier mission, or
                 # too few detections yet): go and look (the check above declares it).
                 goal = self._look_again(goal, obj, grid, pose_cov)
                 self._goal = goal
+            if goal.status is MissionStatus.FAILED and self._blocked is not None:
+                # Frontiers are left that no plan reaches now: look around until they are
+                # tried again (_retry_blocked), rather than give up.
+                self._set_plan(
+                    None, None, coarse_g, np.zeros((0, 2)), obs, grid, t0, 0.0,
+                    "every frontier left is unreachable for now; looking around",
+                )
+                return
             if goal.status is MissionStatus.FAILED:
                 self._status = MissionStatus.FAILED
                 self._record(obs, t0, 0.0, None, goal.reason)
                 return
             if goal.status is MissionStatus.EXPLORE:
                 goal = self._toward_candidates(self._committed(goal, grid), grid)
-            reward_c, term_c = self._project(goal, factor, free, grid.resolution)
-            mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
-            s0 = mdp.state_of(coarse.world_to_cell(pose[:2])[0], snap=True)
+            reward_c, term_c = self._project(goal, factor, free_g, grid.resolution)
+            mdp = GridMDP.from_grid(free_g, reward_c, term_c, self.params.slip, grid=coarse_g)
+            s0 = mdp.state_of(coarse_g.world_to_cell(pose[:2])[0], snap=True)
             at_goal = bool(mdp.terminal[s0])
             if at_goal and goal.status is MissionStatus.EXPLORE:
                 # Standing at a frontier that is still there: it cannot be explored from here.
@@ -823,7 +926,7 @@ class SearchAgent:
                     continue
                 self._status = goal.status
                 self._set_plan(
-                    goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "in the visibility region"
+                    goal, None, coarse_g, np.zeros((0, 2)), obs, grid, t0, 0.0, "in the visibility region"
                 )
                 return
             prev = (
@@ -848,16 +951,16 @@ class SearchAgent:
                 if goal.status is MissionStatus.REDUCE_UNCERTAINTY and goal.object_id is not None:
                     self._set_unreachable(goal.object_id, obs.time)
                 else:
-                    self._mark_exhausted(grid, goal.target_mask)
+                    self._block(grid, goal.target_mask, obs.time)
                 self._record(obs, t0, solve_time, sol, "no reachable reward: " + goal.status.value)
                 continue
             states = sol.path(mdp.cells[s0], cfg.path_max_len)
-            path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
+            path = coarse_g.cell_to_world(_first_loop_cut(np.asarray(states)))
             self._looking = None  # driving, not looking
             self._heading_to = path[-1].copy() if goal.status is MissionStatus.EXPLORE and len(path) else None
             self._status = goal.status
             self._mdp = mdp
-            self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
+            self._set_plan(goal, sol, coarse_g, path, obs, grid, t0, solve_time, goal.reason)
             return
         # Every goal tried this cycle was set aside; turn in place and try again next cycle.
         self._set_plan(
@@ -873,8 +976,13 @@ class SearchAgent:
         )
 
     def _look_again(self, goal: Goal, obj: Any, grid: OccupancyGrid, pose_cov: NDArray[np.float64]) -> Goal:
-        """REDUCE_UNCERTAINTY of a confident object that is not in view."""
+        """REDUCE_UNCERTAINTY of a confident object that is not in view.
+
+        The region reaches ``reach`` short of ``visibility_range``'s far end: the robot
+        stops within ``reach`` of a region cell, and must then stand in declaring range.
+        """
         d_min, d_max = self.config.visibility_range
+        d_max = max(0.5 * (d_min + d_max), d_max - self.config.reach)
         region = visibility_region(grid, obj.mean, d_min, d_max)
         cov_xy = _grid_cov(pose_cov, grid.origin[2])
         reward = self._reward_builder(region.astype(np.float64), cov_xy, grid.resolution)

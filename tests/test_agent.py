@@ -127,7 +127,7 @@ def test_a_saved_map_seeds_the_next_mission(prior, tmp_path):
 
 
 def test_a_second_search_in_the_same_house_is_shorter_on_average(prior):
-    """Maps outlive missions: in six generated houses, a first mission from start 0 saves
+    """Maps outlive missions: in nine generated houses, a first mission from start 0 saves
     its map; the second mission from start 1 (both drawn outside the TV's visibility
     region) runs once from scratch and once from that map, with the same seed. Over the
     houses whose first mission found the TV, the mission from the map takes less time on
@@ -138,7 +138,7 @@ def test_a_second_search_in_the_same_house_is_shorter_on_average(prior):
 
     budget = 300.0
     fresh, seeded = [], []
-    for h in range(1, 7):
+    for h in range(1, 10):
         source = f"procedural:{h}"
         world = load_world(source, ("Television",))
         names = tuple(sorted({o.cls for o in world.objects}))
@@ -213,3 +213,83 @@ def test_angle_wrap_is_the_equivalent_angle_in_the_half_open_circle(a):
     assert -np.pi < w <= np.pi
     assert np.cos(w) == pytest.approx(np.cos(a), abs=1e-9)
     assert np.sin(w) == pytest.approx(np.sin(a), abs=1e-9)
+
+
+# -- confirmation before declaring (M-of-N), on synthetic observations ------------------------
+def _room_with_wall():
+    """A free 6 m x 4 m room (0.05 m cells) with a 0.6 m thick wall at x in [3, 3.6], y < 2,
+    and unknown space beyond x = 5 (a frontier to explore, so the mission goes on)."""
+    from semsearch.mapping import OccupancyGrid
+
+    data = np.zeros((80, 120), np.int8)
+    data[:40, 60:72] = 1
+    data[[0, -1], :] = 1
+    data[:, 0] = 1
+    data[:, 100:] = -1
+    return OccupancyGrid(data=data, resolution=0.05)
+
+
+def _detection_at(pose, xy, classes, cls, p_true=0.9):
+    from semsearch.types import Detection
+
+    dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+    conf = np.full(len(classes), (1.0 - p_true) / (len(classes) - 1))
+    conf[classes.index(cls)] = p_true
+    return Detection(range=float(np.hypot(dx, dy)), bearing=float(np.arctan2(dy, dx) - pose[2]),
+                     meas_cov=np.diag([8e-4, 1e-4]), confidences=conf)
+
+
+def _feed(agent, xy, every, frames=120, other=None):
+    """Hold the robot still facing the object; detect it in one frame of ``every``, and
+    the ``other`` class at the same place in the other frames (if given)."""
+    grid = _room_with_wall()
+    pose = np.array([1.0, 1.0, 0.0])
+    for k in range(frames):
+        if k % every == 0:
+            dets = (_detection_at(pose, xy, CLASSES, "Television"),)
+        else:
+            dets = () if other is None else (_detection_at(pose, xy, CLASSES, other),)
+        obs = Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6,
+                          detections=dets)
+        cmd = agent.step(obs)
+        if cmd.status == "DONE":
+            return cmd, k
+    return cmd, frames
+
+
+def test_an_object_detected_every_frame_is_declared_after_confirm_hits(prior):
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0)
+    cmd, k = _feed(agent, (2.9, 1.0), every=1)
+    assert cmd.status == "DONE" and cmd.declared is not None
+    assert np.hypot(*(np.asarray(cmd.declared.mean) - (2.9, 1.0))) < 0.1
+    assert k + 1 == agent.config.confirm_hits  # confirmed on the third frame, not before
+
+
+def test_a_duplicate_in_a_wall_detected_one_frame_in_ten_is_set_aside(prior):
+    """The map shows no line of sight to a point inside a wall, so only the recent-hit rule
+    makes the frames without a detection misses; without it, three hits in 30 frames
+    would declare the duplicate."""
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0)
+    cmd, _ = _feed(agent, (3.5, 1.0), every=10)
+    assert cmd.status != "DONE"
+    assert [o.id for o in agent.fused_map.objects] == sorted(agent.rejected_objects)
+    # Without the recent-hit rule the frames without it are not misses.
+    far = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=AgentConfig(hit_memory=0.0))
+    cmd_far, _ = _feed(far, (3.5, 1.0), every=10)
+    assert cmd_far.status == "DONE"
+
+
+def test_a_duplicate_that_takes_its_neighbours_frames_is_never_declared(prior):
+    """Confused detections of a sofa in furniture cells (no line of sight on the map): one
+    frame in three looks like a TV. They build a TV duplicate at the sofa, detected only in
+    the frames the sofa is not; the sofa's detections are its misses."""
+    cfg = AgentConfig(hit_memory=0.0)  # isolate the neighbour rule
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=cfg)
+    cmd, _ = _feed(agent, (3.5, 1.0), every=3, other="Sofa")
+    assert cmd.status != "DONE"
+    names = {o.id: CLASSES[o.most_likely_class] for o in agent.fused_map.objects}
+    assert sorted(names.values()) == ["Sofa", "Television"]  # the duplicate exists
+    blind = SearchAgent("Television", CLASSES, prior=prior, rng=0,
+                        config=AgentConfig(hit_memory=0.0, neighbour_radius=0.0))
+    cmd_blind, _ = _feed(blind, (3.5, 1.0), every=3, other="Sofa")
+    assert cmd_blind.status == "DONE"  # what the rule prevents

@@ -216,9 +216,12 @@ def _shared_procthor() -> Path | None:
     return None
 
 
-#: The ProcTHOR houses of the ``paper`` suite (the first five of the shared set that hold
-#: both a television and a toilet).
-PAPER_PROCTHOR_HOUSES = ("zg_houses20_0", "zg_houses20_1", "zg_houses20_2", "zg_houses20_3", "zg_houses20_4")
+#: The ProcTHOR houses of the ``paper`` suite: the first five ``zg_houses20_*`` of the shared
+#: set, in numeric order, that hold a television and a toilet that a robot can reach.
+#: ``zg_houses20_1`` is left out: its only television stands where no free cell of a robot
+#: of radius 0.18 m sees it (l_i is infinite from every start), so an episode there can
+#: only measure how the agent fails, never how it searches.
+PAPER_PROCTHOR_HOUSES = ("zg_houses20_0", "zg_houses20_2", "zg_houses20_3", "zg_houses20_4", "zg_houses20_5")
 
 
 def _paper(procthor: str | os.PathLike[str] | None) -> list[SuiteEntry]:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import digamma, gammaln, logsumexp, polygamma
+from scipy.special import digamma, gammaln, polygamma
 
 from semsearch._validation import _short, as_float_array, check_finite_scalar, readonly
 
@@ -246,7 +246,7 @@ class DirichletDetectorModel:
 
         Notes
         -----
-        Computed in log space (``logsumexp``), so long runs of confident detections do
+        Computed in log space (the maximum subtracted before ``exp``), so long runs of confident detections do
         not underflow. Qian, Fu, Xiao, eq. "Bayes theorem object class".
 
         Examples
@@ -260,7 +260,9 @@ class DirichletDetectorModel:
             raise ValueError(f"prior must be >= 0 with a positive sum, got {_short(p.tolist())}")
         with np.errstate(divide="ignore"):
             log_post = np.log(p / p.sum()) + self.log_likelihood(confidences)
-        post: NDArray[np.float64] = np.exp(log_post - logsumexp(log_post))
+        # logsumexp by hand: scipy's costs tens of microseconds on a 50-vector, and this
+        # runs once per detection.
+        post: NDArray[np.float64] = np.exp(log_post - np.max(log_post))
         return post / post.sum()
 
     def sample(self, true_class: int, *, rng: np.random.Generator,

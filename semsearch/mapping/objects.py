@@ -390,8 +390,16 @@ class MapObject:
         return int(np.argmax(self.class_probs))
 
     def with_room(self, room_id: int) -> MapObject:
-        """A copy with ``room_id`` replaced (0 = no room)."""
-        return replace(self, room_id=room_id)
+        """A copy with ``room_id`` replaced (0 = no room); ``self`` when it is already so."""
+        room_id = _check_int("room_id", room_id, 0)
+        if room_id == self.room_id:
+            return self
+        # The other fields are valid and read-only already: copy, do not re-validate
+        # (the agent re-rooms every object on every frame).
+        out = object.__new__(MapObject)
+        for name in MapObject.__slots__:
+            object.__setattr__(out, name, room_id if name == "room_id" else getattr(self, name))
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types: ints, floats and nested lists."""

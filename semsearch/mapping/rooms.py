@@ -721,10 +721,24 @@ def room_at(labels: NDArray[Any], rc: ArrayLike) -> NDArray[np.int32]:
     out[:] = own
     if np.all(own > 0):
         return out
-    _, (ir, ic) = ndi.distance_transform_edt(lab == 0, return_indices=True)
     miss = own == 0
-    out[miss] = lab[ir[rr[miss], cc[miss]], ic[rr[miss], cc[miss]]]
+    out[miss] = _nearest_labels(lab)[rr[miss], cc[miss]]
     return out
+
+
+# One entry: the agent asks about the same labels on every frame until it re-segments.
+_NEAREST_CACHE: list[tuple[NDArray[np.int32], NDArray[np.int32]]] = []
+
+
+def _nearest_labels(lab: NDArray[np.int32]) -> NDArray[np.int32]:
+    """Every cell's label, or its nearest labelled cell's (one distance transform)."""
+    for key, value in _NEAREST_CACHE:
+        if key.shape == lab.shape and np.array_equal(key, lab):
+            return value
+    _, (ir, ic) = ndi.distance_transform_edt(lab == 0, return_indices=True)
+    filled = readonly(lab[ir, ic].astype(np.int32))
+    _NEAREST_CACHE[:] = [(readonly(lab.copy()), filled)]
+    return filled
 
 
 def _check_cells(name: str, rc: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.intp]:

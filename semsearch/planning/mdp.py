@@ -402,7 +402,11 @@ def coarsen_mask(mask: ArrayLike, factor: int, *, rule: str = "all") -> NDArray[
     """Coarsen a bool mask by ``factor`` x ``factor`` blocks (edges padded with False).
 
     ``rule="all"``: a coarse cell is True when all its fine cells are (conservative, for
-    free space); ``"any"``: when any is (for targets or frontiers).
+    free space); ``"any"``: when any is (for targets or frontiers); ``"center"``: when its
+    centre fine cell (index ``factor // 2`` along each axis) is. ``"center"`` keeps every
+    passage of at least ``factor`` fine cells connected (``factor`` consecutive cells hold
+    each index modulo ``factor`` once), which ``"all"`` loses whenever the passage is not
+    aligned with the blocks; its planning cells stand at points of the free space.
 
     Examples
     --------
@@ -410,6 +414,9 @@ def coarsen_mask(mask: ArrayLike, factor: int, *, rule: str = "all") -> NDArray[
     >>> m = np.ones((4, 4), bool); m[0, 0] = False
     >>> coarsen_mask(m, 2).astype(int).tolist()
     [[0, 1], [1, 1]]
+    >>> band = np.zeros((8, 8), bool); band[:, 1:5] = True  # 4 cells wide, not aligned
+    >>> coarsen_mask(band, 4).astype(int).tolist(), coarsen_mask(band, 4, rule="center").astype(int).tolist()
+    ([[0, 0], [0, 0]], [[1, 0], [1, 0]])
     """
     arr = np.asarray(mask)
     if arr.dtype != np.bool_ or arr.ndim != 2:
@@ -420,7 +427,9 @@ def coarsen_mask(mask: ArrayLike, factor: int, *, rule: str = "all") -> NDArray[
         return np.asarray(blocks.all(axis=(1, 3)))
     if rule == "any":
         return np.asarray(blocks.any(axis=(1, 3)))
-    raise ValueError(f"rule must be 'all' or 'any', got {rule!r}")
+    if rule == "center":
+        return np.asarray(blocks[:, f // 2, :, f // 2])
+    raise ValueError(f"rule must be 'all', 'any' or 'center', got {rule!r}")
 
 
 def coarsen_values(values: ArrayLike, factor: int, *, how: str = "max") -> NDArray[np.float64]:
@@ -440,7 +449,7 @@ def coarsen_values(values: ArrayLike, factor: int, *, how: str = "max") -> NDArr
 
 
 def planning_grid(occ: Any, robot_radius: float, factor: int | None = None, *,
-                  unknown_is_free: bool = False) -> tuple[Any, NDArray[np.bool_]]:
+                  unknown_is_free: bool = False, rule: str = "all") -> tuple[Any, NDArray[np.bool_]]:
     """The planning grid of a mapping grid: inflate at full resolution, then coarsen.
 
     Parameters
@@ -454,13 +463,17 @@ def planning_grid(occ: Any, robot_radius: float, factor: int | None = None, *,
         ``max(1, round(robot_radius / occ.resolution))`` (cells of about the robot radius).
     unknown_is_free : bool
         Passed to :func:`inflate`.
+    rule : {'all', 'center'}
+        How a planning cell is free (:func:`coarsen_mask`): every fine cell in it free in
+        the configuration space (``"all"``), or its centre fine cell (``"center"``, which
+        keeps narrow passages; the agent's choice).
 
     Returns
     -------
     coarse : OccupancyGrid
         Resolution ``factor * occ.resolution``, same origin: its ``world_to_cell`` and
         ``cell_to_world`` are the planning transforms. Data 0 where a planning cell is
-        free (every fine cell in it is free in the configuration space), 1 elsewhere.
+        free (by ``rule``), 1 elsewhere.
     free : (Hc, Wc) ndarray of bool
         The planning states, for :meth:`GridMDP.from_grid`.
     """
@@ -472,7 +485,9 @@ def planning_grid(occ: Any, robot_radius: float, factor: int | None = None, *,
     res = float(occ.resolution)
     f = max(1, round(radius / res)) if factor is None else _check_factor(factor)
     cspace = inflate(occ, radius / res, unknown_is_free=unknown_is_free)
-    free = coarsen_mask(cspace, f, rule="all")
+    if rule not in ("all", "center"):
+        raise ValueError(f"rule must be 'all' or 'center', got {rule!r}")
+    free = coarsen_mask(cspace, f, rule=rule)
     coarse = OccupancyGrid(data=np.where(free, 0, 1).astype(np.int8), resolution=res * f,
                            origin=occ.origin)
     return coarse, free

@@ -644,15 +644,19 @@ class SemanticPrior:
         default :data:`~semsearch.prior.aliases.DEFAULT_ALIASES`.
     metadata : mapping, optional
         Free-form provenance, kept in files.
-    combine : {'max', 'mixture'}
-        How :meth:`target_probability` combines the room-type networks. ``'max'`` (the
-        paper): the most optimistic network that holds the target and some evidence
-        class. ``'mixture'``: Bayesian model averaging over room types,
-        ``sum_k P(k | E) P_k(c_T | E)``, with :meth:`room_type_posterior` as weights. The
-        max lets one ubiquitous class decide: a painting, which bathrooms also hold, makes
-        any room look like a bathroom (P(Toilet | {Painting}) = 0.96 with the shipped
-        knowledge base, against 0.24 under the mixture, where a bed gives 0.05 and a sink
-        0.90). A query-time choice, not stored in files.
+    combine : {'mixture', 'max'}
+        How :meth:`target_probability` combines the room-type networks. ``'mixture'``
+        (the default): Bayesian model averaging over room types,
+        ``sum_k P(k | E) P_k(c_T | E)``, with :meth:`room_type_posterior` as weights.
+        ``'max'`` (the paper's rule, literally): the most optimistic network that holds
+        the target and some evidence class. The max lets one ubiquitous class decide: a
+        painting, which bathrooms also hold, makes any room look like a bathroom
+        (P(Toilet | {Painting}) = 0.96 with the shipped knowledge base, against 0.24 under
+        the mixture, where a bed gives 0.05 and a sink 0.90), and frontier rewards for a
+        single-room-type target go flat. Measured with the full agent on 5 shared ProcTHOR
+        houses x 5 starts (paired, same seeds; docs/benchmarks.md): Toilet found in 92 %
+        of searches with the mixture against 64 % with the max, Television 96 % against
+        92 %. A query-time choice, not stored in files.
 
     Notes
     -----
@@ -697,7 +701,7 @@ class SemanticPrior:
         room_prior: str | Mapping[str, float] = "uniform",
         aliases: Mapping[str, str] | None = None,
         metadata: Mapping[str, Any] | None = None,
-        combine: str = "max",
+        combine: str = "mixture",
     ) -> None:
         if combine not in COMBINE_MODES:
             raise ValueError(f"combine must be one of {COMBINE_MODES}, got {_short(combine)}")
@@ -745,7 +749,7 @@ class SemanticPrior:
         min_count: float = 1.0,
         room_prior: str | Mapping[str, float] = "uniform",
         aliases: Mapping[str, str] | None = None,
-        combine: str = "max",
+        combine: str = "mixture",
     ) -> SemanticPrior:
         """Learn a prior from labelled rooms ``(room_type, classes)``.
 
@@ -808,7 +812,7 @@ class SemanticPrior:
         return cls(networks, room_prior=room_prior, aliases=aliases, metadata=meta, combine=combine)
 
     @classmethod
-    def default(cls, *, aliases: Mapping[str, str] | None = None, combine: str = "max") -> SemanticPrior:
+    def default(cls, *, aliases: Mapping[str, str] | None = None, combine: str = "mixture") -> SemanticPrior:
         """The knowledge base shipped with semsearch, learned from ProcTHOR houses.
 
         Four room types (Bathroom, Bedroom, Kitchen, LivingRoom), learned by
@@ -842,7 +846,7 @@ class SemanticPrior:
 
     @classmethod
     def from_dict(
-        cls, data: Mapping[str, Any], *, aliases: Mapping[str, str] | None = None, combine: str = "max"
+        cls, data: Mapping[str, Any], *, aliases: Mapping[str, str] | None = None, combine: str = "mixture"
     ) -> SemanticPrior:
         """A prior from the JSON-ready dict of :meth:`to_dict`."""
         if not isinstance(data, Mapping):
@@ -863,7 +867,11 @@ class SemanticPrior:
 
     @classmethod
     def from_json(
-        cls, path: str | os.PathLike[str], *, aliases: Mapping[str, str] | None = None, combine: str = "max"
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        aliases: Mapping[str, str] | None = None,
+        combine: str = "mixture",
     ) -> SemanticPrior:
         """Load a prior written by :meth:`to_json`."""
         with open(path, encoding="utf-8") as fh:

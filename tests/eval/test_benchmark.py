@@ -6,6 +6,7 @@ import json
 import math
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from multiprocessing import get_context
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -258,3 +259,20 @@ def test_rows_carry_the_per_second_slam_trace(world_file):
     assert "trace" not in plain
     assert _episode_fields({k: v for k, v in row.items() if k not in ("trace", "snapshots")}) == \
         _episode_fields(plain)  # tracing only reads the episode
+
+
+def test_the_paper_suites_procthor_targets_are_reachable_from_every_start(shared_data):
+    """The criterion PAPER_PROCTHOR_HOUSES is chosen by: every episode of the suite can
+    succeed (a finite shortest path l_i from each of its five starts)."""
+    from semsearch.sim import Simulator
+
+    folder = shared_data / "procthor" / "houses"
+    entries = [e for e in suite("paper", procthor=folder) if not e.source.startswith("procedural:")]
+    assert [Path(e.source).stem for e in entries] == list(bm.PAPER_PROCTHOR_HOUSES)
+    for e in entries:
+        world = load_world(e.source, e.targets)
+        for target in e.targets:
+            for k in range(5):
+                start = start_pose(world, e.source, k, target)
+                l_i = Simulator(world, start, 0, target=target).shortest_path_length(start)
+                assert math.isfinite(l_i) and l_i > 0.0, (e.source, target, k, l_i)

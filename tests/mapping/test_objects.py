@@ -870,3 +870,35 @@ def test_clutter_assignment_is_the_joint_maximum_likelihood(seed) -> None:
     got_key = (-len(got_pairs), sum(cost[a, b] for a, b in got_pairs.items()))
     assert got_key[0] == best[0][0]
     assert got_key[1] == pytest.approx(best[0][1], rel=1e-6, abs=1e-6)
+
+
+def test_with_room_copies_without_changing_the_belief() -> None:
+    o = MapObject(id=3, mean=[1.0, 2.0], cov=[[0.02, 0.01], [0.01, 0.03]], class_probs=[0.2, 0.8],
+                  n_observations=4, last_seen=2.5)
+    assert o.with_room(0) is o  # unchanged: no copy
+    p = o.with_room(7)
+    assert p.room_id == 7 and o.room_id == 0
+    assert p == MapObject(id=3, mean=[1.0, 2.0], cov=[[0.02, 0.01], [0.01, 0.03]],
+                          class_probs=[0.2, 0.8], room_id=7, n_observations=4, last_seen=2.5)
+    with pytest.raises(ValueError, match="room_id"):
+        o.with_room(-1)
+    with pytest.raises(TypeError, match="room_id"):
+        o.with_room(1.5)  # type: ignore[arg-type]
+
+
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(1e-6, 1e3))
+def test_property_two_by_two_covariance_check_agrees_with_eigvalsh(a, b, d, scale) -> None:
+    """The closed-form 2x2 test accepts exactly the matrices whose eigvalsh is above the
+    tolerance (away from the tolerance itself, where rounding may go either way)."""
+    from semsearch._validation import check_covariance
+
+    m = scale * np.array([[a, b], [b, d]])
+    low = np.linalg.eigvalsh(m)[0]
+    tol = 1e-12 * max(float(np.max(np.abs(m))), 1e-300)
+    if abs(low - tol) < 1e-9 * max(scale, 1.0):
+        return
+    if low > tol:
+        np.testing.assert_array_equal(check_covariance("cov", m, 2, allow_singular=False), m)
+    else:
+        with pytest.raises(ValueError, match="cov must be positive definite"):
+            check_covariance("cov", m, 2, allow_singular=False)

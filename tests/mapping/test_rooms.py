@@ -671,3 +671,20 @@ def test_scores_and_tracker_bad_input():
             track_rooms(a, offset=offset)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="previous must be a RoomTrack or None, got ndarray"):
         track_rooms(a, a)  # type: ignore[arg-type]
+
+
+@given(labels_and_cells(), st.data())
+def test_property_room_at_follows_labels_changed_in_place(case, data):
+    """room_at keeps the last distance transform; labels edited in place must not reuse it."""
+    labels, cells = case
+    rc = np.array(cells, dtype=np.intp).reshape(-1, 2)
+    room_at(labels, rc)
+    flat = labels.reshape(-1)
+    for i in data.draw(st.lists(st.integers(0, flat.size - 1), min_size=1, max_size=5)):
+        flat[i] = data.draw(st.sampled_from([0, 1, 4]))
+    got = room_at(labels, rc)
+    if not labels.any():
+        np.testing.assert_array_equal(got, 0)
+        return
+    for g, allowed in zip(got.tolist(), brute_room_at(labels, rc)):
+        assert g in allowed

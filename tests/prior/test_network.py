@@ -183,7 +183,7 @@ def test_cpd_columns_sum_to_one_and_queries_are_probabilities(rooms, alpha):
     st.frozensets(st.sampled_from(CLASSES)),
 )
 def test_inference_matches_enumeration(rooms, alpha, evidence):
-    prior = SemanticPrior.from_rooms(rooms, alpha=alpha)
+    prior = SemanticPrior.from_rooms(rooms, alpha=alpha, combine="max")
     for net in prior:
         marg = net.marginals()
         for c in net.classes:
@@ -204,7 +204,7 @@ def test_inference_matches_enumeration(rooms, alpha, evidence):
 
 
 def test_max_over_networks_and_fallback_by_hand():
-    prior = SemanticPrior.from_rooms(ROOMS, alpha=1.0)
+    prior = SemanticPrior.from_rooms(ROOMS, alpha=1.0, combine="max")
     bath, bed = prior.room_network("Bathroom"), prior.room_network("Bedroom")
     # Towel is in both networks; evidence Toilet only in Bathroom, Bed only in Bedroom.
     p_bath = brute_conditional(bath, "Towel", ["Toilet"])
@@ -225,7 +225,7 @@ def test_pgmpy_model_matches_the_network():
     from pgmpy.inference import VariableElimination
     from pgmpy.models import DiscreteBayesianNetwork
 
-    prior = SemanticPrior.from_rooms(ROOMS)
+    prior = SemanticPrior.from_rooms(ROOMS, combine="max")
     model = prior.network("Bathroom")
     assert isinstance(model, DiscreteBayesianNetwork)
     assert model is prior.network("Bathroom")  # built once

@@ -240,11 +240,11 @@ def _detection_at(pose, xy, classes, cls, p_true=0.9):
 
 
 def _feed(agent, xy, every, frames=120, other=None):
-    """Hold the robot still facing the object; detect it in one frame of ``every``, and
+    """Hold the robot (almost) still facing the object; detect it in one frame of ``every``, and
     the ``other`` class at the same place in the other frames (if given)."""
     grid = _room_with_wall()
-    pose = np.array([1.0, 1.0, 0.0])
     for k in range(frames):
+        pose = np.array([1.0 + 0.001 * k, 1.0, 0.0])  # a slow drift, 0.12 m in 120 frames
         if k % every == 0:
             dets = (_detection_at(pose, xy, CLASSES, "Television"),)
         else:
@@ -283,13 +283,13 @@ def test_a_duplicate_that_takes_its_neighbours_frames_is_never_declared(prior):
     """Confused detections of a sofa in furniture cells (no line of sight on the map): one
     frame in three looks like a TV. They build a TV duplicate at the sofa, detected only in
     the frames the sofa is not; the sofa's detections are its misses."""
-    cfg = AgentConfig(hit_memory=0.0)  # isolate the neighbour rule
+    cfg = AgentConfig(hit_memory_radius=0.0)  # isolate the neighbour rule (the robot drifts)
     agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=cfg)
     cmd, _ = _feed(agent, (3.5, 1.0), every=3, other="Sofa")
     assert cmd.status != "DONE"
     names = {o.id: CLASSES[o.most_likely_class] for o in agent.fused_map.objects}
     assert sorted(names.values()) == ["Sofa", "Television"]  # the duplicate exists
     blind = SearchAgent("Television", CLASSES, prior=prior, rng=0,
-                        config=AgentConfig(hit_memory=0.0, neighbour_radius=0.0))
+                        config=AgentConfig(hit_memory_radius=0.0, neighbour_radius=0.0))
     cmd_blind, _ = _feed(blind, (3.5, 1.0), every=3, other="Sofa")
     assert cmd_blind.status == "DONE"  # what the rule prevents

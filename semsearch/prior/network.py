@@ -1068,14 +1068,15 @@ class SemanticPrior:
 
         Notes
         -----
-        Qian, Fu, Xiao, Section "Semantic Prior Knowledge", the max over ``B_i``; the empty
-        case is METHOD.md section 5. Cached by ``(target, frozenset(evidence))``.
+        Qian, Fu, Xiao, Section "Semantic Prior Knowledge", the max over ``B_i``
+        (``combine="max"``; the default is the mixture, see the class); the empty case is
+        METHOD.md section 5. Cached by ``(target, frozenset(evidence))``.
 
         Examples
         --------
         >>> rooms = [("Bathroom", {"Toilet", "Towel"}), ("Bathroom", {"Toilet"}),
         ...          ("Bedroom", {"Bed"})]
-        >>> prior = SemanticPrior.from_rooms(rooms, alpha=1.0)
+        >>> prior = SemanticPrior.from_rooms(rooms, alpha=1.0, combine="max")
         >>> prior.target_probability("Towel", {"Toilet"})  # (1 + 1) / (2 + 2)
         0.5
         >>> # No network holds Towel and Bed: the mixture (1/2 + 1/3) / 2 of the marginals.

@@ -132,8 +132,11 @@ def test_a_second_search_in_the_same_house_is_shorter_on_average(prior):
     region) runs once from scratch and once from that map, with the same seed. Over the
     houses whose first mission found the TV, the mission from the map takes less time on
     average (a failed mission counts as the whole budget), and less time in at least half
-    of the houses. (Not in every one: at the time of writing one house's second mission
-    fails from the map, 300 s against 40 s from scratch; see the closing note of #7.)"""
+    of the houses. (Not in every one, and not by much: at the time of writing the first
+    mission succeeds in 8 houses; from the map the second takes 74.7 s on average against
+    75.6 s from scratch, and less time in 5 of the 8. An earlier map's object often lies in
+    space the new mission has not mapped yet, so its visibility region cannot be planned
+    to until exploration gets there; house 7 takes 203 s from the map against 84 s.)"""
     from semsearch.eval.benchmark import load_world, start_pose
 
     budget = 300.0

@@ -653,10 +653,11 @@ class SemanticPrior:
         painting, which bathrooms also hold, makes any room look like a bathroom
         (P(Toilet | {Painting}) = 0.96 with the shipped knowledge base, against 0.24 under
         the mixture, where a bed gives 0.05 and a sink 0.90), and frontier rewards for a
-        single-room-type target go flat. Measured with the full agent on 5 shared ProcTHOR
-        houses x 5 starts (paired, same seeds; docs/benchmarks.md): Toilet found in 92 %
-        of searches with the mixture against 64 % with the max, Television 96 % against
-        92 %. A query-time choice, not stored in files.
+        single-room-type target go flat. Measured with the full agent on the 5 ProcTHOR
+        houses of the ``paper`` benchmark suite x 5 starts (paired, same seeds;
+        docs/method.md): Toilet found in 25 of 25 searches with the mixture against 16 of
+        25 with the max, Television in 25 of 25 with both. A query-time choice, not stored
+        in files.
 
     Notes
     -----

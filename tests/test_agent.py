@@ -296,3 +296,28 @@ def test_a_duplicate_that_takes_its_neighbours_frames_is_never_declared(prior):
                         config=AgentConfig(hit_memory_radius=0.0, neighbour_radius=0.0))
     cmd_blind, _ = _feed(blind, (3.5, 1.0), every=3, other="Sofa")
     assert cmd_blind.status == "DONE"  # what the rule prevents
+
+
+def test_a_frontier_out_of_reach_is_retried_before_the_mission_fails(prior):
+    """The only frontier lies behind a 0.2 m gap (the robot needs 0.46 m). The agent looks
+    around instead of failing at once (the map may show a way later), and fails once
+    ``unreachable_retry`` has passed without the map growing."""
+    from semsearch.mapping import OccupancyGrid
+
+    data = np.zeros((80, 120), np.int8)
+    data[[0, -1], :] = 1
+    data[:, 0] = 1
+    data[:, 60:62] = 1
+    data[38:42, 60:62] = 0  # the gap, 4 cells
+    data[1:-1, 72:] = -1  # unknown beyond x = 3.6: a frontier along column 71
+    grid = OccupancyGrid(data=data, resolution=0.05)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0)
+    pose = np.array([1.0, 2.0, 0.0])
+    statuses = {}
+    for k in range(450):
+        obs = Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6)
+        statuses[k] = agent.step(obs).status
+    assert statuses[100] == "EXPLORE"  # 10 s: still looking around
+    assert statuses[449] == "FAILED"  # 45 s: the retry found the map unchanged
+    first_failed = min(k for k, s in statuses.items() if s == "FAILED")
+    assert 0.1 * first_failed >= agent.config.unreachable_retry

@@ -231,3 +231,43 @@ def test_build_kernel_py_func_matches_jit():
         assert nb == outs[0][0]
         np.testing.assert_array_equal(ns, outs[0][1])
         np.testing.assert_array_equal(pr, outs[0][2])
+
+
+def _corridor_connected(offset):
+    """A 0.7 m corridor between two rooms, robot radius + clearance 0.23 m: 4-5 free fine
+    cells of configuration space across it. Whether each rule keeps the rooms connected;
+    every free "center" planning cell's centre cell is free in the inflated map."""
+    from scipy import ndimage
+
+    from semsearch.mapping import OccupancyGrid
+    from semsearch.planning.mdp import inflate
+
+    data = np.ones((60, 80), np.int8)
+    data[5:55, 5:30] = 0  # room A
+    data[5:55, 50:75] = 0  # room B
+    r0 = 20 + offset
+    data[r0 : r0 + 14, 30:50] = 0  # the corridor, 14 cells = 0.7 m wide
+    occ = OccupancyGrid(data=data, resolution=0.05)
+    connected = {}
+    for rule in ("all", "center"):
+        coarse, free = planning_grid(occ, robot_radius=0.23, factor=4, rule=rule)
+        lab, _ = ndimage.label(free, structure=np.ones((3, 3), bool))
+        a, b = coarse.world_to_cell([[0.9, 1.5], [3.1, 1.5]])
+        connected[rule] = bool(lab[a[0], a[1]] > 0 and lab[a[0], a[1]] == lab[b[0], b[1]])
+        if rule == "center":
+            cspace = inflate(occ, 0.23 / 0.05)
+            rows, cols = np.nonzero(free)
+            assert cspace[rows * 4 + 2, cols * 4 + 2].all()
+    return connected
+
+
+@pytest.mark.parametrize("offset", range(4))
+def test_center_rule_keeps_a_narrow_corridor_at_every_alignment(offset):
+    """With "center" the rooms stay connected at every alignment of the corridor to the
+    planning blocks (4 consecutive fine cells hold every index modulo 4)."""
+    assert _corridor_connected(offset)["center"]
+
+
+def test_the_all_rule_loses_the_corridor_at_some_alignment():
+    """What the "center" rule is for: with "all" a 4 x 4 block fits only at some alignments."""
+    assert not all(_corridor_connected(k)["all"] for k in range(4))

@@ -48,9 +48,11 @@ Decided here where the paper is silent:
   on a table), so "in view" cannot rest on the map's line of sight alone: a frame counts
   as a miss also when the candidate was detected twice in the last ``hit_memory`` and the
   frame detects an object within ``neighbour_radius`` of it but not it, or the robot
-  stands where it last detected it. A candidate missed far more often than detected is set aside
-  (``rejected_objects``) after ``reject_misses`` misses. In the shared ProcTHOR houses
-  these duplicates were most of the false declarations.
+  stands where it last detected it. A candidate missed far more often than detected is
+  set aside (``rejected_objects``) after ``reject_misses`` misses; one never detected in
+  this mission (an earlier map's object) only for ``unreachable_retry``. In the shared
+  ProcTHOR houses these duplicates were most of the false declarations (20 of 102
+  searches in session 2, none of 250 after).
 - **Determinism.** The solver's budget per cycle is a number of LRTDP trials
   (``max_trials``), not wall time, so the same observations give the same commands.
   ``plan_time_budget`` adds a wall-clock cap for real robots (at the price of determinism).

@@ -27,7 +27,10 @@ Decided here where the issue is silent:
   worker ran it. Wall-clock fields (``wall_time``, ``planning_time``) are the exception.
 - **Resuming.** With ``out``, every finished episode is appended to ``out/episodes.jsonl``
   as one line (flushed and fsynced); a rerun with the same configuration skips the episodes
-  already there (a torn last line is ignored) and refuses a different configuration.
+  already there (a torn last line is ignored) and refuses a different configuration, or
+  different code: ``config.json`` records :func:`code_fingerprint`, and a sweep whose
+  episodes would come from two versions of the code is refused (a folder from before
+  fingerprints only warns).
 - **Summary.** ``success`` and ``spl`` are means over all episodes; ``path_length``,
   ``time`` and ``planning_time`` are means over the successful ones (the cost of finding
   the target, as in the paper's comparison table), NaN when there are none.
@@ -35,13 +38,16 @@ Decided here where the issue is silent:
 
 from __future__ import annotations
 
+import ast
 import csv
+import hashlib
 import io
 import json
 import math
 import multiprocessing
 import os
 import platform
+import warnings
 import zlib
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
@@ -64,6 +70,7 @@ __all__ = [
     "BenchmarkResults",
     "EpisodeSpec",
     "SuiteEntry",
+    "code_fingerprint",
     "episode_specs",
     "folder_suite",
     "load_world",
@@ -459,6 +466,49 @@ class BenchmarkResults:
             fh.write(self.to_csv())
 
 
+# Files whose content cannot change an episode.
+_NOT_EPISODE_CODE = frozenset({"cli.py", "eval/plots.py", "eval/render.py", "prior/viz.py"})
+
+
+@lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A hash of the code and data an episode depends on (16 hex digits).
+
+    Every ``.py`` file of the package (but the command line, plots and rendering) as its
+    syntax tree without docstrings, so comments and documentation can change freely, plus
+    the shipped data files byte for byte. Two installations with the same fingerprint run
+    the same episodes; the Python version can change it (``ast.dump`` may differ).
+    """
+    return _fingerprint(Path(__file__).resolve().parents[1])
+
+
+def _fingerprint(root: Path) -> str:
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*")):
+        rel = path.relative_to(root).as_posix()
+        if not path.is_file() or "__pycache__" in rel or rel in _NOT_EPISODE_CODE:
+            continue
+        if path.suffix == ".py":
+            tree = ast.parse(path.read_text(encoding="utf-8"))
+            for node in ast.walk(tree):
+                body = getattr(node, "body", None)
+                if (
+                    isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                    and body
+                    and isinstance(body[0], ast.Expr)
+                    and isinstance(body[0].value, ast.Constant)
+                    and isinstance(body[0].value.value, str)
+                ):
+                    node.body = body[1:] or [ast.Pass()]
+            data = ast.dump(tree).encode()
+        elif path.suffix in (".json", ".npz", ".yaml", ".csv"):
+            data = path.read_bytes()
+        else:
+            continue
+        h.update(rel.encode() + b"\0" + hashlib.sha256(data).digest())
+    return h.hexdigest()[:16]
+
+
 def _config(
     specs: Sequence[EpisodeSpec], entries: Sequence[SuiteEntry], methods: Sequence[str], starts: int,
     seeds: int, time_budget: float,
@@ -473,6 +523,7 @@ def _config(
         "time_budget": float(time_budget),
         "episodes": len(specs),
         "semsearch": __version__,
+        "code": code_fingerprint(),
         "python": platform.python_version(),
         "numpy": np.__version__,
     }
@@ -581,6 +632,19 @@ def run_benchmark(
                 raise ValueError(
                     f"out {str(out)!r} holds a sweep with a different configuration ({', '.join(diff)}); "
                     "use another folder"
+                )
+            if old.get("code") is None:
+                warnings.warn(
+                    f"out {str(out)!r} records no code fingerprint (written before they were): "
+                    "its episodes are taken as run by this code",
+                    stacklevel=2,
+                )
+            elif old["code"] != config["code"]:
+                raise ValueError(
+                    f"out {str(out)!r} holds episodes run by other code (code fingerprint "
+                    f"{old['code']}, this installation {config['code']}): a table would mix two "
+                    "versions; use another folder (or, if the change cannot affect an episode, "
+                    "set \"code\" in its config.json to the new fingerprint)"
                 )
         with atomic_write(cfg_path, "w") as fh:
             json.dump(config, fh, indent=1)

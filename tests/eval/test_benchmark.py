@@ -276,3 +276,44 @@ def test_the_paper_suites_procthor_targets_are_reachable_from_every_start(shared
                 start = start_pose(world, e.source, k, target)
                 l_i = Simulator(world, start, 0, target=target).shortest_path_length(start)
                 assert math.isfinite(l_i) and l_i > 0.0, (e.source, target, k, l_i)
+
+
+def test_the_code_fingerprint_sees_code_and_data_not_documentation(tmp_path):
+    (tmp_path / "eval").mkdir()
+    mod = tmp_path / "agent.py"
+    mod.write_text('"""Module doc."""\n\ndef f(x):\n    """Doc."""\n    return x + 1  # comment\n')
+    (tmp_path / "prior.json").write_text('{"a": 1}')
+    (tmp_path / "eval" / "plots.py").write_text("A = 1\n")
+    base = bm._fingerprint(tmp_path)
+    assert len(base) == 16 and base == bm._fingerprint(tmp_path)
+    mod.write_text('"""Other doc."""\n\ndef f(x):\n    """More doc,\n    two lines."""\n    return x + 1\n')
+    assert bm._fingerprint(tmp_path) == base  # docstrings and comments
+    (tmp_path / "eval" / "plots.py").write_text("A = 2\n")
+    assert bm._fingerprint(tmp_path) == base  # plots cannot change an episode
+    mod.write_text('"""Other doc."""\n\ndef f(x):\n    return x + 2\n')
+    changed = bm._fingerprint(tmp_path)
+    assert changed != base
+    (tmp_path / "prior.json").write_text('{"a": 2}')
+    assert bm._fingerprint(tmp_path) != changed
+    assert bm.code_fingerprint() == bm._fingerprint(Path(bm.__file__).resolve().parents[1])
+
+
+def test_a_sweep_run_by_other_code_is_refused(serial, world_file, tmp_path, monkeypatch):
+    out, res = serial
+    part = tmp_path / "other"
+    part.mkdir()
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["code"] == bm.code_fingerprint()
+    (part / "episodes.jsonl").write_text((out / "episodes.jsonl").read_text())
+    kw = dict(starts=2, seeds=1, time_budget=60.0, out=part, workers=1, record_trace=False)
+    entries, methods = [(world_file, ["Television"])], ["full", "frontier"]
+    (part / "config.json").write_text(json.dumps({**cfg, "code": "0123456789abcdef"}))
+    with pytest.raises(ValueError, match="run by other code"):
+        run_benchmark(entries, methods, **kw)
+    del cfg["code"]  # a folder from before fingerprints: resumed, with a warning
+    (part / "config.json").write_text(json.dumps(cfg))
+    monkeypatch.setattr(bm, "run_spec", lambda *a, **k: pytest.fail("a finished episode ran again"))
+    with pytest.warns(UserWarning, match="no code fingerprint"):
+        again = run_benchmark(entries, methods, **kw)
+    assert [_episode_fields(r) for r in again.rows] == [_episode_fields(r) for r in res.rows]
+    assert json.loads((part / "config.json").read_text())["code"] == bm.code_fingerprint()

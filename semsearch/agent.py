@@ -577,10 +577,12 @@ class SearchAgent:
             return None
         cfg = self.config
         found = None
-        seen_xy = np.array([o.mean for o in fused.objects if o.id in self._seen_now]).reshape(-1, 2)
+        seen_xy: NDArray[np.float64] | None = None
         for i in np.argsort(-probs, kind="stable"):
             if probs[i] <= 1.0 - self.params.epsilon:
                 break
+            if seen_xy is None:  # only when there is a candidate
+                seen_xy = np.array([o.mean for o in fused.objects if o.id in self._seen_now]).reshape(-1, 2)
             obj = fused.objects[int(i)]
             if obj.id in self.rejected_objects:
                 continue
@@ -891,7 +893,6 @@ class SearchAgent:
                 reward_builder=self._reward_builder,
             )
             self._goal = goal
-            coarse_g, free_g = coarse, free
             if goal.status is MissionStatus.DONE:
                 obj = next(o for o in self._fused.objects if o.id == goal.object_id)  # type: ignore[union-attr]
                 # Confident but not confirmed in view (a map from an earlier mission, or
@@ -902,7 +903,7 @@ class SearchAgent:
                 # Frontiers are left that no plan reaches now: look around until they are
                 # tried again (_retry_blocked), rather than give up.
                 self._set_plan(
-                    None, None, coarse_g, np.zeros((0, 2)), obs, grid, t0, 0.0,
+                    None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
                     "every frontier left is unreachable for now; looking around",
                 )
                 return
@@ -912,9 +913,9 @@ class SearchAgent:
                 return
             if goal.status is MissionStatus.EXPLORE:
                 goal = self._toward_candidates(self._committed(goal, grid), grid)
-            reward_c, term_c = self._project(goal, factor, free_g, grid.resolution)
-            mdp = GridMDP.from_grid(free_g, reward_c, term_c, self.params.slip, grid=coarse_g)
-            s0 = mdp.state_of(coarse_g.world_to_cell(pose[:2])[0], snap=True)
+            reward_c, term_c = self._project(goal, factor, free, grid.resolution)
+            mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
+            s0 = mdp.state_of(coarse.world_to_cell(pose[:2])[0], snap=True)
             at_goal = bool(mdp.terminal[s0])
             if at_goal and goal.status is MissionStatus.EXPLORE:
                 # Standing at a frontier that is still there: it cannot be explored from here.
@@ -928,7 +929,7 @@ class SearchAgent:
                     continue
                 self._status = goal.status
                 self._set_plan(
-                    goal, None, coarse_g, np.zeros((0, 2)), obs, grid, t0, 0.0, "in the visibility region"
+                    goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "in the visibility region"
                 )
                 return
             prev = (
@@ -957,12 +958,12 @@ class SearchAgent:
                 self._record(obs, t0, solve_time, sol, "no reachable reward: " + goal.status.value)
                 continue
             states = sol.path(mdp.cells[s0], cfg.path_max_len)
-            path = coarse_g.cell_to_world(_first_loop_cut(np.asarray(states)))
+            path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
             self._looking = None  # driving, not looking
             self._heading_to = path[-1].copy() if goal.status is MissionStatus.EXPLORE and len(path) else None
             self._status = goal.status
             self._mdp = mdp
-            self._set_plan(goal, sol, coarse_g, path, obs, grid, t0, solve_time, goal.reason)
+            self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
             return
         # Every goal tried this cycle was set aside; turn in place and try again next cycle.
         self._set_plan(

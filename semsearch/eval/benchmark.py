@@ -47,6 +47,7 @@ import math
 import multiprocessing
 import os
 import platform
+import sys
 import warnings
 import zlib
 from collections.abc import Callable, Iterable, Sequence
@@ -366,8 +367,14 @@ def run_spec(spec: EpisodeSpec, record_trace: bool = True, combine: str | None =
 
 
 def _init_worker() -> None:
-    """Process-pool initializer: one numba thread per worker (the workers are the parallelism)."""
-    os.environ["NUMBA_NUM_THREADS"] = "1"
+    """Process-pool initializer: one numba thread per worker (the workers are the parallelism).
+
+    ``NUMBA_NUM_THREADS`` is set only if numba has not been imported yet: numba re-reads
+    its environment whenever it compiles, and refuses a thread count that differs from the
+    one it launched its threads with (a cold cache would then fail in every worker).
+    """
+    if "numba" not in sys.modules:
+        os.environ["NUMBA_NUM_THREADS"] = "1"
     try:
         import numba
 

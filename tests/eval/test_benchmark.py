@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
@@ -295,7 +296,16 @@ def test_the_code_fingerprint_sees_code_and_data_not_documentation(tmp_path):
     assert changed != base
     (tmp_path / "prior.json").write_text('{"a": 2}')
     assert bm._fingerprint(tmp_path) != changed
-    assert bm.code_fingerprint() == bm._fingerprint(Path(bm.__file__).resolve().parents[1])
+
+    # The installed package's fingerprint depends on its content, not where it lies: a
+    # copy elsewhere (another clone, CI) agrees, and a code edit in the copy is seen.
+    package = Path(bm.__file__).resolve().parents[1]
+    copy = tmp_path / "copy" / "semsearch"
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    assert bm._fingerprint(copy) == bm.code_fingerprint()
+    agent = copy / "agent.py"
+    agent.write_text(agent.read_text() + "\nEXTRA = 1\n")
+    assert bm._fingerprint(copy) != bm.code_fingerprint()
 
 
 def test_a_sweep_run_by_other_code_is_refused(serial, world_file, tmp_path, monkeypatch):
@@ -317,3 +327,19 @@ def test_a_sweep_run_by_other_code_is_refused(serial, world_file, tmp_path, monk
         again = run_benchmark(entries, methods, **kw)
     assert [_episode_fields(r) for r in again.rows] == [_episode_fields(r) for r in res.rows]
     assert json.loads((part / "config.json").read_text())["code"] == bm.code_fingerprint()
+
+
+def _compile_in_worker(x: int) -> tuple[int, int]:
+    """Compile a function numba has never seen (no cache), as a worker does on a cold cache."""
+    import numba
+
+    return int(numba.njit(lambda v: v + 1)(x)), numba.get_num_threads()
+
+
+def test_workers_compile_on_a_cold_cache():
+    """A worker that has to compile a kernel (first run, empty numba cache) must not trip
+    numba's "Cannot set NUMBA_NUM_THREADS ... once the threads have been launched": the
+    initializer used to change the variable after numba had read it."""
+    with bm.default_executor(2) as ex:
+        got = list(ex.map(_compile_in_worker, [1, 2, 3]))
+    assert got == [(2, 1), (3, 1), (4, 1)]

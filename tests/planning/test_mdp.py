@@ -236,11 +236,12 @@ def test_build_kernel_py_func_matches_jit():
 def _corridor_connected(offset):
     """A 0.7 m corridor between two rooms, robot radius + clearance 0.23 m: 4-5 free fine
     cells of configuration space across it. Whether each rule keeps the rooms connected;
-    every free "center" planning cell's centre cell is free in the inflated map."""
+    every free "center" planning cell's centre keeps the robot clear of every obstacle
+    (brute-force distance to all occupied cells)."""
     from scipy import ndimage
+    from scipy.spatial import cKDTree
 
     from semsearch.mapping import OccupancyGrid
-    from semsearch.planning.mdp import inflate
 
     data = np.ones((60, 80), np.int8)
     data[5:55, 5:30] = 0  # room A
@@ -255,9 +256,11 @@ def _corridor_connected(offset):
         a, b = coarse.world_to_cell([[0.9, 1.5], [3.1, 1.5]])
         connected[rule] = bool(lab[a[0], a[1]] > 0 and lab[a[0], a[1]] == lab[b[0], b[1]])
         if rule == "center":
-            cspace = inflate(occ, 0.23 / 0.05)
-            rows, cols = np.nonzero(free)
-            assert cspace[rows * 4 + 2, cols * 4 + 2].all()
+            # A planning cell's centre is a corner of its centre fine cell: half a fine
+            # cell's diagonal from where the configuration space guarantees the clearance.
+            obstacles = occ.cell_to_world(np.argwhere(data != 0))
+            dist, _ = cKDTree(obstacles).query(coarse.cell_to_world(np.argwhere(free)))
+            assert dist.min() >= 0.23 - 0.5 * np.hypot(0.05, 0.05) - 1e-9
     return connected
 
 

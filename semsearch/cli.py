@@ -154,7 +154,9 @@ def _bench(args: argparse.Namespace) -> int:
     n_total = sum(len(e.targets) for e in entries) * len(methods) * starts * seeds
     print(
         f"semsearch bench: {len(entries)} worlds, methods {','.join(methods)}, "
-        f"{starts} starts x {seeds} seeds, {n_total} episodes, budget {budget:g} s, into {out}",
+        f"{starts} starts x {seeds} seeds, {n_total} episodes, budget {budget:g} s"
+        + ("" if args.detector_alpha is None else f", detector alpha {args.detector_alpha:g}")
+        + f", into {out}",
         file=sys.stderr,
     )
 
@@ -164,9 +166,9 @@ def _bench(args: argparse.Namespace) -> int:
     try:
         res = run_benchmark(
             entries, methods, starts, seeds, time_budget=budget, out=out, workers=args.workers,
-            progress=progress,
+            detector_alpha=args.detector_alpha, progress=progress,
         )
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         raise SystemExit(f"\nsemsearch bench: {exc}") from None
     print(file=sys.stderr)
     print(res.to_markdown())
@@ -256,6 +258,11 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--seeds", type=int, default=None, help="seeds per start (suite default)")
     bench.add_argument("--time-budget", type=float, default=None, help="[s] of simulated time per episode")
     bench.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    bench.add_argument(
+        "--detector-alpha", type=float, default=None,
+        help="the simulated detector's concentration on the true class (default 5; the paper's "
+        "authors' 1.1); the agents get the matching detector model",
+    )
     bench.add_argument("--out", default="bench", help="output folder (rerun to resume)")
     args = parser.parse_args(argv)
     if args.command == "demo":

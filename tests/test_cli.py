@@ -37,3 +37,9 @@ def test_demo_on_a_procthor_house(shared_data, tmp_path):
     assert code == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["sim_time"] <= 100.0 + 1e-9
+
+
+def test_bench_names_a_bad_detector_alpha(tmp_path):
+    with pytest.raises(SystemExit, match=r"detector_alpha must be > 0, got -1\.0"):
+        main(["bench", "--suite", "smoke", "--detector-alpha", "-1", "--out", str(tmp_path)])
+    assert not (tmp_path / "episodes.jsonl").exists()

@@ -60,8 +60,9 @@ from typing import Any
 import numpy as np
 
 from semsearch._io import atomic_write
-from semsearch._validation import _short
+from semsearch._validation import _short, check_positive
 from semsearch.eval.episodes import METHODS, run_episode
+from semsearch.sim import DetectorConfig
 
 __all__ = [
     "ALL_METHODS",
@@ -346,11 +347,15 @@ def _prior(combine: str) -> Any:
     return SemanticPrior.default(combine=combine)
 
 
-def run_spec(spec: EpisodeSpec, record_trace: bool = True, combine: str | None = None) -> dict[str, Any]:
+def run_spec(
+    spec: EpisodeSpec, record_trace: bool = True, combine: str | None = None,
+    detector_alpha: float | None = None,
+) -> dict[str, Any]:
     """Run one episode of a sweep and return its row (JSON-friendly).
 
     ``combine`` chooses the shipped prior's network combination (``SemanticPrior``'s
-    ``combine``); None: the agent's default prior.
+    ``combine``); None: the agent's default prior. ``detector_alpha``: the simulated
+    detector's ``true_class_alpha`` (the agent gets the matching model); None: the default.
     """
     world = load_world(spec.source, (spec.target,))
     start = start_pose(world, spec.source, spec.start_index, spec.target)
@@ -358,6 +363,7 @@ def run_spec(spec: EpisodeSpec, record_trace: bool = True, combine: str | None =
     res = run_episode(
         world, start, spec.target, spec.method, spec.seed, spec.time_budget, prior=prior,
         record_trace=record_trace,
+        detector=None if detector_alpha is None else DetectorConfig(true_class_alpha=detector_alpha),
     )
     row: dict[str, Any] = {"key": spec.key, **asdict(spec), "start": start.tolist(), **res.to_dict()}
     if not record_trace:
@@ -536,7 +542,7 @@ def _config(
     }
 
 
-_COMPARED = ("suite", "methods", "starts", "seeds", "time_budget", "combine")
+_COMPARED = ("suite", "methods", "starts", "seeds", "time_budget", "combine", "detector_alpha")
 
 
 def _read_done(path: Path) -> dict[str, dict[str, Any]]:
@@ -591,6 +597,7 @@ def run_benchmark(
     workers: int | None = None,
     record_trace: bool = True,
     combine: str | None = None,
+    detector_alpha: float | None = None,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
 ) -> BenchmarkResults:
     """Run every episode of a sweep and return the results table.
@@ -617,6 +624,10 @@ def run_benchmark(
     combine : {'max', 'mixture'} or None
         The shipped prior's network combination for the semantic methods (None: the
         agent's default); part of the configuration.
+    detector_alpha : float or None
+        The simulated detector's concentration on the true class (``DetectorConfig``'s
+        ``true_class_alpha``; the agents get the matching detector model). None: the
+        default detector. Part of the configuration.
     progress : callable, optional
         ``progress(done, total, row)`` after every finished episode (and for resumed ones).
     """
@@ -626,6 +637,10 @@ def run_benchmark(
         raise ValueError(f"combine must be None, 'max' or 'mixture', got {combine!r}")
     config = _config(specs, ents, methods, starts, seeds, time_budget)
     config["combine"] = combine
+    if detector_alpha is not None:
+        check_positive("detector_alpha", detector_alpha)
+        detector_alpha = float(detector_alpha)
+    config["detector_alpha"] = detector_alpha
     done: dict[str, dict[str, Any]] = {}
     log = None
     if out is not None:
@@ -681,14 +696,14 @@ def run_benchmark(
     try:
         if todo and executor is None and workers == 1:
             for s in todo:
-                finish(run_spec(s, record_trace, combine))
+                finish(run_spec(s, record_trace, combine, detector_alpha))
         elif todo:
             own = executor is None
             ex = default_executor(workers) if own else executor
             assert ex is not None
             try:
                 futures: list[Future[dict[str, Any]]] = [
-                    ex.submit(run_spec, s, record_trace, combine) for s in todo
+                    ex.submit(run_spec, s, record_trace, combine, detector_alpha) for s in todo
                 ]
                 for fut in as_completed(futures):
                     finish(fut.result())

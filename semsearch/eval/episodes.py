@@ -14,8 +14,9 @@ from numpy.typing import ArrayLike
 
 from semsearch._validation import check_positive
 from semsearch.agent import AgentConfig, FrontierBaseline, SearchAgent
+from semsearch.mapping import DirichletDetectorModel
 from semsearch.params import SearchParams
-from semsearch.sim import Simulator, World
+from semsearch.sim import DetectorConfig, Simulator, World
 from semsearch.types import Command, Observation
 
 __all__ = ["METHODS", "EpisodeResult", "make_agent", "run_episode"]
@@ -69,19 +70,25 @@ def make_agent(
     config: AgentConfig | None = None,
     rng: Any = None,
     fused_map: Any = None,
+    detector_model: Any = None,
 ) -> SearchAgent:
-    """The agent of one of :data:`METHODS`."""
+    """The agent of one of :data:`METHODS` (``detector_model``: the agent's model of its
+    detector, :class:`~semsearch.mapping.DirichletDetectorModel`; None: the agent's default)."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     params = SearchParams() if params is None else params
     if method == "frontier":
-        return FrontierBaseline(target, classes, params=params, config=config, rng=rng, fused_map=fused_map)
+        return FrontierBaseline(
+            target, classes, params=params, config=config, rng=rng, fused_map=fused_map,
+            detector_model=detector_model,
+        )
     if method == "no_prior":
         params = replace(params, use_semantic_prior=False)
     elif method == "no_ur":
         params = replace(params, use_uncertainty_reduction=False)
     return SearchAgent(
-        target, classes, prior=prior, params=params, config=config, rng=rng, fused_map=fused_map
+        target, classes, prior=prior, params=params, config=config, rng=rng, fused_map=fused_map,
+        detector_model=detector_model,
     )
 
 
@@ -97,6 +104,7 @@ def run_episode(
     prior: Any = None,
     params: SearchParams | None = None,
     config: AgentConfig | None = None,
+    detector: DetectorConfig | None = None,
     on_step: Callable[[Observation, Command, SearchAgent, dict[str, Any]], None] | None = None,
     record_trace: bool = False,
 ) -> EpisodeResult:
@@ -122,6 +130,11 @@ def run_episode(
         The detector's classes; default the world's classes plus the target.
     prior : SemanticPrior, optional
         Default ``SemanticPrior.default()``.
+    detector : DetectorConfig, optional
+        The simulated detector (default ``DetectorConfig()``). The agent is given the
+        matching model, ``DirichletDetectorModel.symmetric(n_classes,
+        detector.true_class_alpha)``: a detector calibrated as the paper assumes. A lower
+        ``true_class_alpha`` is a weaker detector (the authors' is 1.1).
     on_step : callable, optional
         Called after every step as ``on_step(observation, command, agent, info)``
         (progress bars, recordings).
@@ -142,8 +155,16 @@ def run_episode(
             from semsearch.prior import SemanticPrior
 
             prior = SemanticPrior.default()
-        agent = make_agent(method, target, names, prior=prior, params=params, config=config, rng=seed)
-    sim = Simulator(world, start, rng=seed, target=target, classes=names, time_budget=time_budget)
+        model = None
+        if detector is not None:
+            model = DirichletDetectorModel.symmetric(len(names), detector.true_class_alpha)
+        agent = make_agent(
+            method, target, names, prior=prior, params=params, config=config, rng=seed,
+            detector_model=model,
+        )
+    sim = Simulator(
+        world, start, rng=seed, target=target, classes=names, time_budget=time_budget, detector=detector
+    )
     tracer = None
     if record_trace:
         from semsearch.eval.metrics import SlamTracer

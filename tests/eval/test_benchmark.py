@@ -205,9 +205,9 @@ def test_a_torn_line_is_run_again_and_a_changed_config_is_refused(serial, world_
     ran = []
     real = bm.run_spec
 
-    def counting(spec, record_trace=True, combine=None):
+    def counting(spec, *args):
         ran.append(spec.key)
-        return real(spec, record_trace, combine)
+        return real(spec, *args)
 
     monkeypatch.setattr(bm, "run_spec", counting)
     again = run_benchmark([(world_file, ["Television"])], ["full", "frontier"], starts=2, seeds=1,
@@ -343,3 +343,39 @@ def test_workers_compile_on_a_cold_cache():
     with bm.default_executor(2) as ex:
         got = list(ex.map(_compile_in_worker, [1, 2, 3]))
     assert got == [(2, 1), (3, 1), (4, 1)]
+
+
+def test_a_weaker_detector_is_simulated_and_known_to_the_agent(world_file):
+    """run_episode(detector=...): the simulator's detector and the agent's detector model
+    are the same Dirichlet (a calibrated detector), and the episode changes with it."""
+    from semsearch.eval.episodes import run_episode
+    from semsearch.mapping import DirichletDetectorModel
+    from semsearch.sim import DetectorConfig
+
+    world = bm.load_world(world_file)
+    start = bm.start_pose(world, world_file, 0, "Television")
+    seen = {}
+
+    def grab(obs, cmd, agent, info):
+        seen["agent"] = agent._objects
+
+    weak = run_episode(world, start, "Television", "full", 0, 60.0, detector=DetectorConfig(true_class_alpha=1.5),
+                       on_step=grab)
+    names = sorted({o.cls for o in world.objects} | {"Television"})
+    want = DirichletDetectorModel.symmetric(len(names), 1.5).alphas
+    np.testing.assert_array_equal(seen["agent"].detector_model.alphas, want)
+    sharp = run_episode(world, start, "Television", "full", 0, 60.0)
+    assert (weak.sim_time, weak.path_length) != (sharp.sim_time, sharp.path_length)
+
+
+def test_a_sweep_records_its_detector_and_refuses_another(serial, world_file, tmp_path):
+    out, res = serial
+    kw = dict(starts=2, seeds=1, time_budget=60.0, workers=1, record_trace=False)
+    with pytest.raises(ValueError, match="different configuration .*detector_alpha"):
+        run_benchmark([(world_file, ["Television"])], ["full", "frontier"], out=out, detector_alpha=1.5, **kw)
+    weak = run_benchmark([(world_file, ["Television"])], ["full", "frontier"], out=tmp_path, detector_alpha=1.5,
+                         **kw)
+    assert json.loads((tmp_path / "config.json").read_text())["detector_alpha"] == 1.5
+    assert [_episode_fields(r) for r in weak.rows] != [_episode_fields(r) for r in res.rows]
+    with pytest.raises(ValueError, match="detector_alpha must be > 0"):
+        run_benchmark([(world_file, ["Television"])], ["full"], detector_alpha=0.0, **kw)

@@ -70,6 +70,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from semsearch._geometry import wrap_angles
 from semsearch._validation import _short, check_nonnegative, check_positive, check_rng
 from semsearch.mapping import (
     DirichletDetectorModel,
@@ -300,11 +301,11 @@ class PlanningCycle:
 
 
 def _wrap(a: float) -> float:
-    """``a`` wrapped into (-pi, pi]."""
+    """``a`` wrapped into (-pi, pi]: unchanged when inside, else :func:`wrap_angles` (not
+    the exact :func:`wrap_angle`, whose last bits differ: the benchmark tables were run so)."""
     if -math.pi < a <= math.pi:
         return a
-    w = math.pi - (math.pi - a) % (2.0 * math.pi)  # Python's % is >= 0: the result is in (-pi, pi]
-    return w
+    return float(wrap_angles(a))
 
 
 def _first_loop_cut(cells: NDArray[np.intp]) -> NDArray[np.intp]:

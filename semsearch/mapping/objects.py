@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
+from semsearch._geometry import wrap_angles
 from semsearch._validation import (
     _short,
     as_float_array,
@@ -76,11 +77,6 @@ _DISCARDED = -2
 # --------------------------------------------------------------------------- kernels (numpy)
 
 
-def _wrap_angle(a: Any) -> Any:
-    """Angles wrapped to (-pi, pi] [rad]."""
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-
-
 def _predict(mean: _F, pose_mean: _F) -> tuple[_F, _F, _F]:
     """Predicted measurement h(m, x) and the Jacobians K1 = dh/dm (2, 2), K2 = dh/dx (2, 3)."""
     dx = mean[0] - pose_mean[0]
@@ -100,7 +96,7 @@ def _update(mean: _F, cov: _F, pose_mean: _F, pose_cov: _F, z: _F, meas_cov: _F)
     s = k1 @ cov @ k1.T + noise
     s = 0.5 * (s + s.T)
     dz = z - pred
-    dz[1] = _wrap_angle(dz[1])
+    dz[1] = wrap_angles(dz[1])
     gain = np.linalg.solve(s, k1 @ cov).T  # Sigma K1' S^-1 (S and Sigma symmetric)
     new_mean = mean + gain @ dz
     a = np.eye(2) - gain @ k1
@@ -570,7 +566,7 @@ def _associate(
     sd = np.array([det.meas_cov for det in dets])  # (D, 2, 2)
     s = s0[None] + sd[:, None]  # (D, O, 2, 2)
     dz = z[:, None, :] - pred[None]  # (D, O, 2)
-    dz[..., 1] = _wrap_angle(dz[..., 1])
+    dz[..., 1] = wrap_angles(dz[..., 1])
     a, b, c = s[..., 0, 0], 0.5 * (s[..., 0, 1] + s[..., 1, 0]), s[..., 1, 1]
     det_s = a * c - b * b
     d2 = (c * dz[..., 0] ** 2 - 2.0 * b * dz[..., 0] * dz[..., 1] + a * dz[..., 1] ** 2) / det_s

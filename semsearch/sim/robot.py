@@ -14,17 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from semsearch._geometry import wrap_angle
 from semsearch._validation import _short, as_float_array, check_finite_scalar, check_positive
 from semsearch.mapping.grid import FREE, OccupancyGrid
 from semsearch.sim import _kernels
 
 __all__ = ["Robot", "RobotConfig", "disc_collides", "unicycle_step", "wrap_angle"]
-
-
-def wrap_angle(a: float) -> float:
-    """``a`` [rad] wrapped to (-pi, pi]."""
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

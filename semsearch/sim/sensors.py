@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from semsearch._geometry import wrap_angles
 from semsearch._validation import (
     _short,
     as_float_array,
@@ -73,11 +74,6 @@ the class gate cannot keep a toilet's detections from being fused into the paper
 roll standing on it, and the toilet never becomes an object of the map. The authors' 1.1
 never confirms an object within 100 frames.
 """
-
-
-def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    out: NDArray[np.float64] = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-    return out
 
 
 # ----------------------------------------------------------------------------- range sensor
@@ -336,7 +332,7 @@ class ObjectDetector:
             return np.zeros(0, dtype=bool)
         d = self.xy - p[:2]
         r = np.hypot(d[:, 0], d[:, 1])
-        bearing = _wrap(np.arctan2(d[:, 1], d[:, 0]) - p[2])
+        bearing = wrap_angles(np.arctan2(d[:, 1], d[:, 0]) - p[2])
         cand = (r >= cfg.min_range) & (r <= cfg.max_range) & (np.abs(bearing) <= 0.5 * cfg.fov)
         idx = np.flatnonzero(cand)
         if idx.size:
@@ -371,7 +367,7 @@ class ObjectDetector:
             z = np.array([math.hypot(d[0], d[1]), math.atan2(d[1], d[0]) - p[2]])
             z = z + std * rng.standard_normal(2)
             conf = self.model.sample(int(self.class_index[i]), rng=rng)
-            dets.append(Detection(range=max(float(z[0]), 1e-3), bearing=float(_wrap(z[1])),
+            dets.append(Detection(range=max(float(z[0]), 1e-3), bearing=float(wrap_angles(z[1])),
                                   meas_cov=cov, confidences=conf))
             ids.append(int(self.object_ids[i]))
         if cfg.false_positive_rate > 0.0:

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from semsearch._geometry import wrap_angle
 from semsearch._validation import (
     _short,
     as_float_array,
@@ -58,11 +59,6 @@ __all__ = ["PERFECT_COV", "LogOddsMapper", "PoseDrift", "SlamConfig", "SlamStand
 
 PERFECT_COV = np.diag([1e-6, 1e-6, 1e-6])
 """Pose covariance reported by the perfect SLAM [m^2, m^2, rad^2] (1 mm, 1 mrad std)."""
-
-
-def _wrap(a: float) -> float:
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -184,7 +180,7 @@ class PoseDrift:
     def mean(self) -> NDArray[np.float64]:
         """The estimated pose (x, y, yaw), yaw wrapped to (-pi, pi]."""
         m = self.true_pose + self.error
-        m[2] = _wrap(float(m[2]))
+        m[2] = wrap_angle(float(m[2]))
         return m
 
     def step(self, true_pose: ArrayLike, dt: float) -> None:
@@ -197,8 +193,8 @@ class PoseDrift:
             return
         cfg = self.config
         dist = math.hypot(new[0] - old[0], new[1] - old[1])
-        turn = abs(_wrap(float(new[2] - old[2])))
-        heading = float(old[2]) + 0.5 * _wrap(float(new[2] - old[2]))
+        turn = abs(wrap_angle(float(new[2] - old[2])))
+        heading = float(old[2]) + 0.5 * wrap_angle(float(new[2] - old[2]))
         c, s = math.cos(heading), math.sin(heading)
         rot = np.array([[c, -s], [s, c]])
         q = np.zeros((3, 3))

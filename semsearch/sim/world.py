@@ -59,6 +59,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage as ndi
 
+from semsearch._geometry import wrap_angle
 from semsearch._io import read_npz_json, write_npz_json
 from semsearch._validation import (
     _short,
@@ -79,12 +80,6 @@ FORMAT_NAME = "semsearch.World"
 FORMAT_VERSION = 1
 
 _CONN8 = np.ones((3, 3), dtype=bool)
-
-
-def _wrap(angle: float) -> float:
-    """``angle`` [rad] wrapped to (-pi, pi]."""
-    a = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if a == -math.pi else a
 
 
 def _check_int(name: str, value: Any, low: int | None = None) -> int:
@@ -160,7 +155,7 @@ class WorldObject:
         if np.any(size < 0.0):
             raise ValueError(f"size must be >= 0 [m], got {size.tolist()}")
         object.__setattr__(self, "size", readonly(size))
-        object.__setattr__(self, "yaw", _wrap(check_finite_scalar("yaw", self.yaw)))
+        object.__setattr__(self, "yaw", wrap_angle(check_finite_scalar("yaw", self.yaw)))
         object.__setattr__(self, "room_id", _check_int("room_id", self.room_id, 0))
         height = check_finite_scalar("height", self.height)
         if height < 0.0:

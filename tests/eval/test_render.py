@@ -84,13 +84,11 @@ def test_target_probability_and_robot_drawn(frames):
     assert _has(img[30:], (225, 0, 0), tol=10) > 20  # target ellipse, dot and its probability
 
 
-def test_write_gif_is_fast(frames, tmp_path):
-    import time
-
+def test_a_long_gif_stays_small(frames, tmp_path):
+    """50 frames (a 100 s demo at the default frame period) in a few MB (speed: see
+    benchmarks/bench_worlds.py)."""
     many = (frames * (50 // len(frames) + 1))[:50]
-    t0 = time.perf_counter()
     write_gif(many, tmp_path / "many.gif")
-    assert time.perf_counter() - t0 < 5.0
     assert (tmp_path / "many.gif").stat().st_size < 5e6
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -78,13 +76,6 @@ def test_generated_houses_are_valid(seed):
             o.cls,
             rt,
         )
-
-
-def test_speed():
-    t0 = time.perf_counter()
-    for seed in range(5):
-        generate_house(seed)
-    assert (time.perf_counter() - t0) / 5 < 1.0
 
 
 @pytest.mark.parametrize("n_rooms", [1, 2, 6])

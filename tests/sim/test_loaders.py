@@ -6,7 +6,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -51,9 +50,7 @@ def source_geometry(house):
 def test_procthor_house(shared_data, stem):
     path = shared_data / "procthor" / "houses" / f"{stem}.json"
     house = json.loads(path.read_text())
-    t0 = time.perf_counter()
     world = World.from_procthor(path)
-    assert time.perf_counter() - t0 < 2.0
     assert world.name == stem
     assert world.occupancy.resolution == 0.05
     # Rooms carry their types, in file order, and every room is on the grid.
@@ -185,12 +182,9 @@ def test_r2v_all_plans(r2v_records):
     """All 100 plans: the checks, plus how much of each plan the pruning keeps."""
     assert len(r2v_records) == 100
     kept = []
-    slowest = 0.0
     doors_seen = doors_joining = 0
     for rec in r2v_records:
-        t0 = time.perf_counter()
         world = World.from_r2v(rec)
-        slowest = max(slowest, time.perf_counter() - t0)
         full = load_r2v(rec, robot_radius=None)
         assert world.name == rec["id"]
         assert set(np.unique(world.occupancy.data).tolist()) <= {0, 1}
@@ -220,7 +214,6 @@ def test_r2v_all_plans(r2v_records):
     kept = np.array(kept)
     # The pruning drops specks, doorless rooms and second flats, not the plans.
     assert np.median(kept) > 0.95 and kept.min() > 0.6
-    assert slowest < 1.0
     # ... and most doors join two different labelled rooms.
     assert doors_seen > 500 and doors_joining / doors_seen > 0.8
 

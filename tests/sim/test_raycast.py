@@ -35,12 +35,22 @@ def brute_range(grid, origin, angle, max_range, stop_unknown, step):
     return float(t[np.argmax(hit)]) if hit.any() else max_range
 
 
+def snapped(grid, a):
+    """The ray the kernel walks: a grid-frame direction component below
+    ``_TINY_DIRECTION`` is set to 0 (a ray 1e-76 rad off the x axis runs along it)."""
+    yaw = grid.origin[2]
+    du, dv = math.cos(a - yaw), math.sin(a - yaw)
+    du = 0.0 if abs(du) < K._TINY_DIRECTION else du
+    dv = 0.0 if abs(dv) < K._TINY_DIRECTION else dv
+    return yaw + math.atan2(dv, du)
+
+
 def check_rays(grid, origin, angles, max_range, stop_unknown):
     """Exact properties of DDA ranges plus agreement with the supersampled walk."""
     r = cast_rays(grid, origin, angles, max_range, stop_at_unknown=stop_unknown)
     step = grid.resolution / 25
     far = 0
-    for a, ri in zip(angles, r):
+    for a, ri in zip((snapped(grid, a) for a in angles), r):
         d = np.array([math.cos(a), math.sin(a)])
         rb = brute_range(grid, origin, a, max_range, stop_unknown, step)
         # DDA visits every crossed cell: it never stops later than the sampled walk
@@ -241,3 +251,25 @@ def test_boundary_cases_found_by_hypothesis():
     assert r_tiny == cast_rays(strip, [0.0, 1.0], [0.0], 0.02)[0] == pytest.approx(0.01)
     far = OccupancyGrid(data=np.array([[-1, 1]], np.int8), resolution=0.01, origin=(128.0, 0.0, 0.0))
     assert cast_rays(far, [128.0, 0.0], [0.0], 0.02)[0] == pytest.approx(0.01)
+
+
+def test_a_segment_grazing_the_grid_edge_sees_its_end_cell():
+    """Found by the property above: a segment that starts a hair below the grid and ends on
+    its edge, inside an occupied cell. Its direction snaps to the axis, which used to move
+    the end off the grid and report the segment clear."""
+    grid = OccupancyGrid(data=np.array([[1, 1]], np.int8), resolution=0.01)
+    a, b = np.array([0.0, -3.878271707406045e-18]), np.array([0.01, 0.0])
+    assert blocked_at(grid, b[None], False)[0]
+    for block_unknown in (False, True):
+        assert not line_of_sight(grid, a, b, block_unknown=block_unknown)
+        assert not brute_los(grid, a, b, block_unknown, grid.resolution / 50)
+    free = OccupancyGrid(data=np.zeros((1, 2), np.int8), resolution=0.01)
+    assert line_of_sight(free, a, b)  # and clear when that cell is free
+
+
+def test_a_ray_a_hair_off_an_axis_runs_along_it():
+    """Found by the property above: directions within 1e-12 of an axis are the axis, so a
+    ray from the grid's corner 1e-76 rad below +x walks row 0 and hits its wall."""
+    grid = OccupancyGrid(data=np.array([[-1, 1]], np.int8), resolution=0.01)
+    assert cast_rays(grid, [0.0, 0.0], [-2.6925070931470527e-76], 1.0)[0] == pytest.approx(0.01)
+    assert cast_rays(grid, [0.0, 0.0], [0.0], 1.0)[0] == pytest.approx(0.01)

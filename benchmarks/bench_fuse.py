@@ -20,13 +20,11 @@ copied here), and their ratio:
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
-from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from _timing import median_time
 from scipy import ndimage as ndi
 from scipy.special import logsumexp
 
@@ -34,16 +32,6 @@ from semsearch._validation import as_float_array, check_covariance
 from semsearch.mapping import FusedMap, MapObject, OccupancyGrid
 from semsearch.mapping.detector import DirichletDetectorModel
 from semsearch.mapping.rooms import room_at
-
-
-def median_time(fn: Callable[[], Any], repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def row(name: str, new: float, old: float) -> None:

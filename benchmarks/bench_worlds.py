@@ -23,23 +23,14 @@ import argparse
 import json
 import statistics
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+from _timing import median_time
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
 
-def median_time(fn: Callable[[], Any], repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def line(name: str, t: float, floor: float, floor_name: str) -> None:
@@ -84,9 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     run_episode(world, world.sample_start(np.random.default_rng(0)), "Television", "full", 0, 120.0, on_step=rec)
     frames = (rec.frames * (50 // max(len(rec.frames), 1) + 1))[:50]
     with tempfile.TemporaryDirectory() as tmp:
-        gif = median_time(lambda: write_gif(frames, Path(tmp) / "e.gif"), args.repeat)
+        gif = median_time(lambda: write_gif(frames, Path(tmp) / "e.gif"), args.repeat, warm=False)
         size = (Path(tmp) / "e.gif").stat().st_size
-    render = median_time(lambda: [render_frame(f) for f in frames], args.repeat)
+    render = median_time(lambda: [render_frame(f) for f in frames], args.repeat, warm=False)
     line("write_gif (50 frames)", gif, render, "render_frame x 50")
     print(f"{'':<34} {size / 1e6:.2f} MB")
     return 0

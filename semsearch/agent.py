@@ -178,7 +178,16 @@ class AgentConfig:
         of it [m] but not the candidate (0 = off).
     confirm_rate : float
         Declare only while the candidate was detected in at least this fraction of the
-        frames in which it was a candidate in view (hits / (hits + misses)), in [0, 1].
+        frames in which it was a candidate in view (hits / (hits + misses)), in [0, 1],
+        relative to ``detection_probability``.
+    detection_probability : float
+        Your detector's recall: the probability that it reports an object in view in a
+        frame, in (0, 1] (default 1, the simulator's default detector). The miss rules
+        scale with it: a candidate is confirmed at a hit rate of ``confirm_rate *
+        detection_probability``, and set aside after ``reject_misses /
+        detection_probability`` misses when its hit rate is below a third of
+        ``detection_probability``. Left at 1 with a detector that misses 70 % of frames,
+        the true object is set aside and a confused one may be declared.
     hit_memory, hit_memory_radius : float
         An object detected twice in the last ``hit_memory`` [s], the last time from within
         ``hit_memory_radius`` [m] of the robot's position, counts as in view (when in range
@@ -224,6 +233,7 @@ class AgentConfig:
     hit_memory_radius: float = 0.3
     neighbour_radius: float = 0.75
     confirm_rate: float = 0.75
+    detection_probability: float = 1.0
     commitment: float = 2.0
     commitment_radius: float = 1.0
     unreachable_retry: float = 30.0
@@ -252,6 +262,9 @@ class AgentConfig:
         check_nonnegative("neighbour_radius", self.neighbour_radius, "m")
         if not (isinstance(self.confirm_rate, (int, float)) and 0.0 <= self.confirm_rate <= 1.0):
             raise ValueError(f"confirm_rate must lie in [0, 1], got {self.confirm_rate!r}")
+        q = self.detection_probability
+        if isinstance(q, bool) or not (isinstance(q, (int, float)) and 0.0 < q <= 1.0):
+            raise ValueError(f"detection_probability must lie in (0, 1], got {q!r}")
         check_nonnegative("candidate_boost", self.candidate_boost)
         if not (isinstance(self.commitment, (int, float)) and math.isfinite(self.commitment)
                 and self.commitment >= 1.0):
@@ -594,7 +607,10 @@ class SearchAgent:
             else:
                 continue
             hits, misses = self._hits.get(obj.id, 0), self._misses.get(obj.id, 0)
-            if misses >= cfg.reject_misses and misses > 2 * hits:
+            # The miss rules relative to the detector's recall q (exactly the plain rules at
+            # q = 1): rejected below a third of q, confirmed at confirm_rate * q.
+            q = cfg.detection_probability
+            if misses * q >= cfg.reject_misses and misses * q > (3.0 - q) * hits:
                 if hits == 0:
                     # Never detected in this mission (an earlier map's object): the map may
                     # show a line of sight where there is none. Look from elsewhere later.
@@ -605,7 +621,7 @@ class SearchAgent:
                 self._planned = False  # form the goal again without it
                 continue
             seen = obj.id in self._seen_now and self._in_range(obj)
-            rate_ok = hits >= cfg.confirm_rate * (hits + misses)
+            rate_ok = hits >= cfg.confirm_rate * q * (hits + misses)
             if found is None and seen and hits >= cfg.confirm_hits and rate_ok:
                 found = (obj, float(probs[i]))
         return found

@@ -321,3 +321,26 @@ def test_a_frontier_out_of_reach_is_retried_before_the_mission_fails(prior):
     assert statuses[449] == "FAILED"  # 45 s: the retry found the map unchanged
     first_failed = min(k for k, s in statuses.items() if s == "FAILED")
     assert 0.1 * first_failed >= agent.config.unreachable_retry
+
+
+def test_a_detector_that_misses_needs_its_recall_known():
+    """A detector that misses 70 % of frames: with the agent told its recall
+    (run_episode passes ``detection_probability = 1 - miss_probability``) the search
+    declares the true TV. With the recall left at 1 the same search rejected the TV for
+    its misses and declared another object at 738 s (session 4)."""
+    from semsearch.eval import benchmark as bm
+    from semsearch.eval.episodes import run_episode
+    from semsearch.sim import DetectorConfig
+
+    world = bm.load_world("procedural:0", ("Television",))
+    start = bm.start_pose(world, "procedural:0", 2, "Television")
+    res = run_episode(world, start, "Television", "full", 0, 400.0, detector=DetectorConfig(miss_probability=0.7))
+    assert res.success and res.declared is not None
+    truth = [o.xy for o in world.objects if o.cls == "Television"]
+    assert min(np.hypot(*(np.asarray(t) - res.declared["mean"])) for t in truth) < 1.0
+
+
+@pytest.mark.parametrize("q", [0.0, -0.1, 1.5, True, "0.5"])
+def test_detection_probability_is_checked(q):
+    with pytest.raises(ValueError, match="detection_probability must lie in \\(0, 1\\]"):
+        AgentConfig(detection_probability=q)

@@ -133,7 +133,8 @@ def run_episode(
     detector : DetectorConfig, optional
         The simulated detector (default ``DetectorConfig()``). The agent is given the
         matching model, ``DirichletDetectorModel.symmetric(n_classes,
-        detector.true_class_alpha)``: a detector calibrated as the paper assumes. A lower
+        detector.true_class_alpha)``, and ``AgentConfig.detection_probability = 1 -
+        detector.miss_probability``: a detector calibrated as the paper assumes. A lower
         ``true_class_alpha`` is a weaker detector (the authors' is 1.1).
     on_step : callable, optional
         Called after every step as ``on_step(observation, command, agent, info)``
@@ -158,6 +159,9 @@ def run_episode(
         model = None
         if detector is not None:
             model = DirichletDetectorModel.symmetric(len(names), detector.true_class_alpha)
+            if detector.miss_probability < 1.0:  # the agent knows its detector's recall
+                recall = 1.0 - detector.miss_probability
+                config = replace(config or AgentConfig(), detection_probability=recall)
         agent = make_agent(
             method, target, names, prior=prior, params=params, config=config, rng=seed,
             detector_model=model,

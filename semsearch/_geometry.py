@@ -1,4 +1,4 @@
-"""Angle wrapping shared by every layer (mapping, planning, the agent and the simulator).
+"""Angle wrapping shared by the layers (mapping, the agent, the simulator and the oracle).
 
 Two forms, kept bit-for-bit as the modules had them, because an episode is a chaotic
 system: a last-bit change in a bearing can change a whole trajectory and with it a

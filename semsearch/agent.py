@@ -590,6 +590,9 @@ class SearchAgent:
         if probs.size == 0:
             return None
         cfg = self.config
+        # The miss rules relative to the detector's recall q (exactly the plain rules at
+        # q = 1): rejected below a third of q, confirmed at confirm_rate * q.
+        q = cfg.detection_probability
         found = None
         seen_xy: NDArray[np.float64] | None = None
         for i in np.argsort(-probs, kind="stable"):
@@ -607,9 +610,6 @@ class SearchAgent:
             else:
                 continue
             hits, misses = self._hits.get(obj.id, 0), self._misses.get(obj.id, 0)
-            # The miss rules relative to the detector's recall q (exactly the plain rules at
-            # q = 1): rejected below a third of q, confirmed at confirm_rate * q.
-            q = cfg.detection_probability
             if misses * q >= cfg.reject_misses and misses * q > (3.0 - q) * hits:
                 if hits == 0:
                     # Never detected in this mission (an earlier map's object): the map may

@@ -168,7 +168,7 @@ def _bench(args: argparse.Namespace) -> int:
             entries, methods, starts, seeds, time_budget=budget, out=out, workers=args.workers,
             detector_alpha=args.detector_alpha, progress=progress,
         )
-    except (ValueError, TypeError) as exc:
+    except ValueError as exc:
         raise SystemExit(f"\nsemsearch bench: {exc}") from None
     print(file=sys.stderr)
     print(res.to_markdown())

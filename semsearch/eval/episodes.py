@@ -134,7 +134,8 @@ def run_episode(
         The simulated detector (default ``DetectorConfig()``). The agent is given the
         matching model, ``DirichletDetectorModel.symmetric(n_classes,
         detector.true_class_alpha)``, and ``AgentConfig.detection_probability = 1 -
-        detector.miss_probability``: a detector calibrated as the paper assumes. A lower
+        detector.miss_probability`` (replacing ``config``'s; left as given for a detector
+        that never detects): a detector calibrated as the paper assumes. A lower
         ``true_class_alpha`` is a weaker detector (the authors' is 1.1).
     on_step : callable, optional
         Called after every step as ``on_step(observation, command, agent, info)``

@@ -44,10 +44,11 @@ from numpy.typing import NDArray
 from scipy import ndimage as ndi
 from scipy.sparse.csgraph import dijkstra
 
+from semsearch._geometry import wrap_angle
 from semsearch._validation import _short, check_nonnegative, check_positive
 from semsearch.mapping.grid import FREE
 from semsearch.sim import traversable_mask, visibility_region
-from semsearch.sim.robot import disc_collides, wrap_angle
+from semsearch.sim.robot import disc_collides
 from semsearch.sim.simulator import grid_graph
 from semsearch.types import Command, Declaration, Observation
 

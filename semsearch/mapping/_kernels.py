@@ -202,13 +202,14 @@ def segment_clear(data, u0, v0, u1, v1, res, block_unknown, rects, lo, hi):
             # No interior overlap, but the closed segment may still touch the half-open
             # grid at one point: where it grazes the box (t0 == t1) or at its end.
             for k in range(2):
-                t = t0 if k == 0 else length
-                if t > length or (k == 0 and t0 > t1):
-                    continue
-                # The end itself, not u0 + length * (du, dv): the direction may be snapped
-                # to an axis, which moves a grazing segment's end off the grid.
-                u = u0 + t * du if k == 0 else u1
-                v = v0 + t * dv if k == 0 else v1
+                if k == 0:  # where it grazes the box
+                    if t0 > t1 or t0 > length:
+                        continue
+                    u = u0 + t0 * du
+                    v = v0 + t0 * dv
+                else:  # the end itself, not u0 + length * (du, dv): the direction may be
+                    u = u1  # snapped to an axis, which moves a grazing end off the grid
+                    v = v1
                 if _inside(u, v, gw, gh):
                     row, col = _start_cell(u, v, 0.0, 0.0, 0.0, res, h, w)
                     if hi > lo and _in_rects((col + 0.5) * res, (row + 0.5) * res, rects, lo, hi):

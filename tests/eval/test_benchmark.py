@@ -345,24 +345,32 @@ def test_workers_compile_on_a_cold_cache():
     assert got == [(2, 1), (3, 1), (4, 1)]
 
 
-def test_a_weaker_detector_is_simulated_and_known_to_the_agent(world_file):
+def test_a_weaker_detector_is_simulated_and_known_to_the_agent(world_file, monkeypatch):
     """run_episode(detector=...): the simulator's detector and the agent's detector model
     are the same Dirichlet (a calibrated detector), and the episode changes with it."""
+    from semsearch.eval import episodes
     from semsearch.eval.episodes import run_episode
     from semsearch.mapping import DirichletDetectorModel
-    from semsearch.sim import DetectorConfig
+    from semsearch.sim import DetectorConfig, Simulator
 
     world = bm.load_world(world_file)
     start = bm.start_pose(world, world_file, 0, "Television")
     seen = {}
 
+    class Recording(Simulator):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            seen["sim"] = self
+
     def grab(obs, cmd, agent, info):
         seen["agent"] = agent._objects
 
+    monkeypatch.setattr(episodes, "Simulator", Recording)
     weak = run_episode(world, start, "Television", "full", 0, 60.0, detector=DetectorConfig(true_class_alpha=1.5),
                        on_step=grab)
     names = sorted({o.cls for o in world.objects} | {"Television"})
     want = DirichletDetectorModel.symmetric(len(names), 1.5).alphas
+    np.testing.assert_array_equal(seen["sim"].detector.model.alphas, want)
     np.testing.assert_array_equal(seen["agent"].detector_model.alphas, want)
     sharp = run_episode(world, start, "Television", "full", 0, 60.0)
     assert (weak.sim_time, weak.path_length) != (sharp.sim_time, sharp.path_length)

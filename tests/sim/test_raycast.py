@@ -39,9 +39,7 @@ def snapped(grid, a):
     """The ray the kernel walks: a grid-frame direction component below
     ``_TINY_DIRECTION`` is set to 0 (a ray 1e-76 rad off the x axis runs along it)."""
     yaw = grid.origin[2]
-    du, dv = math.cos(a - yaw), math.sin(a - yaw)
-    du = 0.0 if abs(du) < K._TINY_DIRECTION else du
-    dv = 0.0 if abs(dv) < K._TINY_DIRECTION else dv
+    du, dv = K._snap_direction(math.cos(a - yaw), math.sin(a - yaw))
     return yaw + math.atan2(dv, du)
 
 

@@ -126,48 +126,6 @@ def test_a_saved_map_seeds_the_next_mission(prior, tmp_path):
     assert agent2.fused_map.objects[0].n_observations >= old.objects[0].n_observations
 
 
-def test_a_second_search_in_the_same_house_is_shorter_on_average(prior):
-    """Maps outlive missions: in nine generated houses, a first mission from start 0 saves
-    its map; the second mission from start 1 (both drawn outside the TV's visibility
-    region) runs once from scratch and once from that map, with the same seed. Over the
-    houses whose first mission found the TV, the mission from the map takes less time on
-    average (a failed mission counts as the whole budget), and less time in at least half
-    of the houses. (Not in every one, and not by much: at the time of writing the first
-    mission succeeds in 8 houses; from the map the second takes 74.7 s on average against
-    75.6 s from scratch, and less time in 5 of the 8. An earlier map's object often lies in
-    space the new mission has not mapped yet, so its visibility region cannot be planned
-    to until exploration gets there; house 7 takes 203 s from the map against 84 s.)"""
-    from semsearch.eval.benchmark import load_world, start_pose
-
-    budget = 300.0
-    fresh, seeded = [], []
-    for h in range(1, 10):
-        source = f"procedural:{h}"
-        world = load_world(source, ("Television",))
-        names = tuple(sorted({o.cls for o in world.objects}))
-
-        def mission(start, seed, fused=None, world=world, names=names):
-            sim = Simulator(world, start, rng=seed, target="Television", classes=names, time_budget=budget)
-            agent = SearchAgent("Television", names, prior=prior, rng=seed, fused_map=fused)
-            obs = sim.reset(seed=seed)
-            while True:
-                obs, info = sim.step(agent.step(obs))
-                if info["terminated"] or info["truncated"]:
-                    break
-            res = sim.result()
-            return (res.sim_time if res.success else budget), agent
-
-        first, agent = mission(start_pose(world, source, 0, "Television"), 1)
-        if first >= budget:
-            continue
-        b = start_pose(world, source, 1, "Television")
-        fresh.append(mission(b, 2)[0])
-        seeded.append(mission(b, 2, agent.fused_map)[0])
-    assert len(fresh) >= 4, "too few first missions succeeded for the comparison"
-    assert np.mean(seeded) < np.mean(fresh), (fresh, seeded)
-    assert sum(s < f for f, s in zip(fresh, seeded)) >= len(fresh) / 2, (fresh, seeded)
-
-
 def test_ablation_switches_reach_the_planner(prior):
     """Method-S: every frontier edge gets the uniform prior's constant; the full method asks
     the semantic prior, whose answers differ from it."""

@@ -31,6 +31,7 @@ nav:
       - semsearch.agent: api/agent.md
       - semsearch.sim: api/sim.md
       - semsearch.eval: api/eval.md
+      - semsearch.ros: api/ros.md
 
 validation:
   omitted_files: warn

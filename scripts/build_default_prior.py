@@ -24,6 +24,21 @@ How the data enter:
    nothing.
 3. One Chow-Liu network per room type, alpha = 0.5, classes present in >= 1 room (expected)
    of the type; room-type prior uniform.
+4. The vocabulary of the field's detectors beyond ProcTHOR's object types (COCO's indoor
+   classes, mpcat40, R2V's fixtures), as *independent* classes: presence variables outside
+   the trees, independent of the other classes given the room type, with
+   P_k(c) = (count_k + alpha) / (n_k + 2 alpha) from an expected count of the n_k rooms of
+   type k. They extend the vocabulary without changing any answer that does not name them
+   (the trees are learned from the same rooms as before). The counts come from:
+   - OPENINGS, the houses' doors and windows: Entrance (the room the house's exterior door
+     opens into) and Window (rooms with a window);
+   - GROUPS, mpcat40 categories over ProcTHOR types: the rooms holding any member, imputed
+     members with their soft presence, 1 - prod(1 - p);
+   - LIKE, types ProcTHOR has no asset of (neither the houses, the asset database nor the
+     placement annotations know a bathtub): the placement-annotation row of the ProcTHOR
+     type named, calibrated as in step 2 (count n_k q(a)).
+   Names that carry no room-type evidence (walls, doors, stairs, mpcat40's catch-alls) are
+   semsearch.prior.aliases.NO_EVIDENCE_CLASSES, not classes.
 """
 
 from __future__ import annotations
@@ -35,7 +50,12 @@ from pathlib import Path
 from semsearch._io import atomic_write
 from semsearch.prior import SemanticPrior
 from semsearch.prior.procthor import (
+    ENTRANCE,
+    WINDOW,
+    annotation_counts,
     annotation_frequencies,
+    group_counts,
+    house_openings,
     impute_annotated_classes,
     read_asset_types,
     read_houses,
@@ -48,6 +68,38 @@ DEFAULT_OUT = ROOT / "semsearch" / "prior" / "data" / "procthor_prior.json"
 ALPHA = 0.5
 MIN_COUNT = 1.0
 
+#: Classes learned from the houses' doors and windows (semsearch.prior.procthor.house_openings).
+OPENINGS = (ENTRANCE, WINDOW)
+
+#: mpcat40 categories -> the ProcTHOR types they cover (a room holds the category if it
+#: holds any of them).
+GROUPS = {
+    "Appliance": (
+        "ClothesDryer", "CoffeeMachine", "Fridge", "Kettle", "Microwave", "Toaster",
+        "VacuumCleaner", "WashingMachine",
+    ),
+    # ProcTHOR builds its kitchen cabinets into the counter tops.
+    "Cabinet": ("CounterTop", "Dresser", "TVStand"),
+    "Curtain": ("Blinds", "ShowerCurtain"),
+    "GymEquipment": ("Dumbbell",),
+    "Seating": ("ArmChair", "Chair", "Footstool", "Ottoman", "Sofa", "Stool"),
+    "Table": ("CoffeeTable", "Desk", "DiningTable", "SideTable"),
+}
+
+#: Classes ProcTHOR has no asset of -> the ProcTHOR type whose placement-annotation row
+#: they take (the type placed where the class stands).
+LIKE = {
+    "Bathtub": "ShowerCurtain",  # the curtain hangs at the bath: bathrooms only
+    "Fireplace": "FloorLamp",  # living-room furniture
+    "HairDrier": "Cloth",  # bathrooms, and bedrooms
+    "Keyboard": "Desktop",  # parts of a desktop computer
+    "Mouse": "Desktop",
+    "Oven": "Microwave",  # kitchen appliance
+    "Scissors": "Pen",  # desk and kitchen-drawer item
+    "Toothbrush": "SoapBar",  # bathroom toiletry
+    "WineGlass": "WineBottle",
+}
+
 
 def build(data_dir: Path, alpha: float = ALPHA, min_count: float = MIN_COUNT) -> SemanticPrior:
     """The default prior learned from the ProcTHOR data in ``data_dir``."""
@@ -57,7 +109,26 @@ def build(data_dir: Path, alpha: float = ALPHA, min_count: float = MIN_COUNT) ->
     rooms = [room for name in sorted(houses) for room in houses[name]]
     freq = annotation_frequencies(rooms, annotations)
     soft, imputed = impute_annotated_classes(rooms, annotations, freq)
-    prior = SemanticPrior.from_rooms(soft, alpha=alpha, min_count=min_count)
+    trees = SemanticPrior.from_rooms(soft, alpha=alpha, min_count=min_count)
+    openings = [
+        room for name in sorted(houses) for room in house_openings(data_dir / "houses" / f"{name}.json")
+    ]
+    if [rt for rt, _ in openings] != [rt for rt, _ in rooms]:
+        raise ValueError("house_openings and house_rooms disagree on the houses' rooms")
+    independent = {
+        **group_counts(openings, {c: (c,) for c in OPENINGS}),
+        **group_counts(soft, GROUPS),
+        **annotation_counts(rooms, annotations, freq, LIKE),
+    }
+    sources = {ENTRANCE: "houses' exterior doors", WINDOW: "houses' windows"}
+    sources.update({c: "any of " + ", ".join(m) + " (houses)" for c, m in GROUPS.items()})
+    sources.update({c: f"placement annotations of {ref}" for c, ref in LIKE.items()})
+    prior = SemanticPrior(
+        list(trees),
+        room_prior=trees.room_prior,
+        metadata=trees.metadata,
+        independent={c: independent[c] for c in sorted(independent)},
+    )
     counts: dict[str, int] = {}
     for room_type, _ in rooms:
         counts[room_type] = counts.get(room_type, 0) + 1
@@ -73,6 +144,7 @@ def build(data_dir: Path, alpha: float = ALPHA, min_count: float = MIN_COUNT) ->
             "structure": "Chow-Liu tree per room type over binary presence variables",
             "annotation_frequencies": {str(k): round(v, 9) for k, v in freq.items()},
             "imputed_classes": imputed,
+            "independent_sources": dict(sorted(sources.items())),
         }
     )
     return prior

@@ -10,6 +10,7 @@ and one warning says so; the package still imports and every kernel still runs.
 
 from __future__ import annotations
 
+import threading
 import warnings
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -20,11 +21,17 @@ __all__ = ["njit"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+#: Options every kernel gets unless it says otherwise: ``nogil`` lets the agent's planning
+#: thread run a kernel while the control loop goes on (``AgentConfig.synchronous``);
+#: it changes no result.
+_DEFAULTS: dict[str, Any] = {"nogil": True}
+
 _warned = False
+_warn_lock = threading.Lock()  # kernels modules may be imported from two threads
 
 
 def njit(fn: F | None = None, **options: Any) -> Any:
-    """``numba.njit(cache=True, **options)`` that survives an unwritable cache.
+    """``numba.njit(cache=True, nogil=True, **options)`` that survives an unwritable cache.
 
     Usable bare (``@njit``) or with options (``@njit(parallel=False)``).
     """
@@ -32,12 +39,13 @@ def njit(fn: F | None = None, **options: Any) -> Any:
     def decorate(f: F) -> F:
         global _warned
         try:
-            return numba.njit(cache=True, **options)(f)
+            return numba.njit(cache=True, **{**_DEFAULTS, **options})(f)
         except RuntimeError as exc:
             if "cannot cache" not in str(exc):
                 raise
-            if not _warned:
-                _warned = True
+            with _warn_lock:
+                first, _warned = not _warned, True
+            if first:
                 warnings.warn(
                     "semsearch: numba found no writable cache directory "
                     f"({exc}); kernels are compiled at first use in every process. "
@@ -45,7 +53,7 @@ def njit(fn: F | None = None, **options: Any) -> Any:
                     RuntimeWarning,
                     stacklevel=3,
                 )
-            return numba.njit(cache=False, **options)(f)
+            return numba.njit(cache=False, **{**_DEFAULTS, **options})(f)
 
     if fn is not None:
         return decorate(fn)

@@ -78,7 +78,7 @@ def as_float_array(name: str, value: Any, shape: tuple[int | None, ...] | None =
         if not ok:
             want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():  # the method: np.all's wrapper costs more than the test
         raise ValueError(f"{name} must be finite, got {_short(arr.tolist())}")
     return arr
 
@@ -89,6 +89,8 @@ def check_covariance(name: str, value: Any, dim: int, *, allow_singular: bool = 
     With ``allow_singular=False`` it must be positive definite.
     """
     arr = as_float_array(name, value, (dim, dim))
+    if dim == 2:
+        return _check_covariance_2d(name, arr, allow_singular)
     scale = max(float(np.max(np.abs(arr))), 1e-300)
     # np.allclose(arr, arr.T, rtol=1e-6, atol=1e-9 * scale), without its overhead: this
     # runs for every object on every frame.
@@ -110,6 +112,26 @@ def check_covariance(name: str, value: Any, dim: int, *, allow_singular: bool = 
     return sym
 
 
+def _check_covariance_2d(name: str, arr: NDArray[np.float64], allow_singular: bool) -> NDArray[np.float64]:
+    """check_covariance for a finite (2, 2) float64 array, in Python floats (the same IEEE
+    operations, so the same result bit for bit, at a third of the cost: it runs for every
+    detection)."""
+    a, b, c, d = arr.ravel().tolist()
+    scale = max(abs(a), abs(b), abs(c), abs(d), 1e-300)
+    if not (abs(b - c) <= 1e-9 * scale + 1e-6 * abs(c) and abs(c - b) <= 1e-9 * scale + 1e-6 * abs(b)):
+        raise ValueError(f"{name} must be symmetric, got {_short(arr.tolist())}")
+    s00, s01, s11 = 0.5 * (a + a), 0.5 * (b + c), 0.5 * (d + d)
+    low = 0.5 * (s00 + s11) - math.hypot(0.5 * (s00 - s11), s01)
+    tol = 1e-12 * scale
+    if low < -tol or (not allow_singular and low <= tol):
+        kind = "positive semi-definite" if allow_singular else "positive definite"
+        eig = [low, s00 + s11 - low]
+        raise ValueError(
+            f"{name} must be {kind}, got eigenvalues {eig} of {_short([[s00, s01], [s01, s11]])}"
+        )
+    return np.array([[s00, s01], [0.5 * (c + b), s11]])
+
+
 def check_rng(rng: Any) -> np.random.Generator:
     """Coerce ``int | Generator | None`` into a Generator (once, at a public entry point)."""
     if isinstance(rng, np.random.Generator):
@@ -124,3 +146,73 @@ def readonly(arr: NDArray[Any]) -> NDArray[Any]:
     view = arr.view()
     view.flags.writeable = False
     return view
+
+
+# -- helpers for the file loaders (appended; the error contract is in docs/conventions.md) --
+
+
+def bounded_repr(value: Any, limit: int = 200) -> str:
+    """A repr of ``value`` cut to about ``limit`` characters, in bounded time.
+
+    Unlike :func:`_short`, it never builds the full repr: nested containers are shown to a
+    few levels and items (``reprlib``), so a YAML alias bomb or a self-referencing list
+    costs no more than a small value.
+    """
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxlevel, r.maxdict, r.maxlist, r.maxtuple, r.maxset = 3, 6, 6, 6, 6
+    r.maxstring, r.maxother, r.maxlong = limit, limit, 60
+    text = r.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_finite_number(name: str, value: Any) -> float:
+    """``value`` (a JSON/YAML number) as a finite float.
+
+    Raises ``TypeError`` unless it is a real number (bools and strings are not), and
+    ``ValueError`` when it is NaN, infinite or an integer too large for a float.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(
+            f"{name} must be a number, got {bounded_repr(value)} ({type(value).__name__})"
+        )
+    try:
+        out = float(value)
+    except OverflowError:
+        raise ValueError(f"{name} must be finite, got an integer of {len(str(value))} digits") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {out!r}")
+    return out
+
+
+def check_json_list(name: str, value: Any, *, max_len: int | None = None) -> list[Any]:
+    """``value`` if it is a list (at most ``max_len`` items), else ``TypeError`` naming ``name``."""
+    if not isinstance(value, list):
+        raise TypeError(f"{name} must be a list, got {bounded_repr(value)} ({type(value).__name__})")
+    if max_len is not None and len(value) > max_len:
+        raise ValueError(f"{name} has {len(value)} items, more than the limit {max_len}")
+    return value
+
+
+def check_json_mapping(name: str, value: Any) -> dict[str, Any]:
+    """``value`` if it is a mapping, else ``TypeError`` naming ``name``."""
+    from collections.abc import Mapping
+
+    if not isinstance(value, Mapping):
+        raise TypeError(
+            f"{name} must be an object (a mapping), got {bounded_repr(value)} ({type(value).__name__})"
+        )
+    return value  # type: ignore[return-value]
+
+
+def check_json_label(name: str, value: Any, default: str) -> str:
+    """A name or id field of a parsed document as a str: ``default`` for None or "",
+    numbers as their decimal text; ``TypeError`` naming ``name`` for anything else."""
+    if value is None or value == "":
+        return default
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return bounded_repr(value, 80)
+    raise TypeError(f"{name} must be a string, got {bounded_repr(value)} ({type(value).__name__})")

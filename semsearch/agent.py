@@ -60,17 +60,19 @@ Decided here where the paper is silent:
 
 from __future__ import annotations
 
+import copy
 import math
 import time as _time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
+from semsearch._arrays import support_box
 from semsearch._geometry import wrap_angles
+from semsearch._lazy import lazy_module
 from semsearch._validation import _short, check_nonnegative, check_positive, check_rng
 from semsearch.mapping import (
     DirichletDetectorModel,
@@ -82,6 +84,9 @@ from semsearch.mapping import (
     track_rooms,
 )
 from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers
+from semsearch.mapping.grid import merge_grids
+from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
+from semsearch.mapping.mobility import MobilityModel
 from semsearch.mapping.raycast import line_of_sight
 from semsearch.mapping.visibility import visibility_region
 from semsearch.params import SearchParams
@@ -95,7 +100,17 @@ from semsearch.planning.goals import (
 from semsearch.planning.mdp import GridMDP, coarsen_mask, coarsen_values, planning_grid
 from semsearch.planning.rewards import gaussian_reward
 from semsearch.planning.solvers import Solution, solve
+from semsearch.planning.warmup import start_warm_up
 from semsearch.types import Command, Declaration, Observation
+
+if TYPE_CHECKING:
+    from scipy import ndimage
+else:  # imported at the first plan (import semsearch.agent stays light)
+    ndimage = lazy_module("scipy.ndimage")
+
+# The kernels of the first plan compile (or load from numba's cache) in a background thread
+# while the program loads its map and waits for frames (SEMSEARCH_WARMUP=0 turns it off).
+start_warm_up()
 
 __all__ = ["AgentConfig", "FrontierBaseline", "PlanningCycle", "SearchAgent"]
 
@@ -207,6 +222,22 @@ class AgentConfig:
         Exploring while a likely target (p > tau) is known but out of reach, frontier
         reward at distance d [m] from it is multiplied by
         ``1 + candidate_boost * p * exp(-d / candidate_radius)`` (>= 0; 0 = off).
+    lost_sigma : float
+        The robot counts as lost while the standard deviation of its position belief
+        (the square root of the largest eigenvalue of the pose covariance's x-y block)
+        exceeds this [m], > 0: a lost robot keeps exploring but declares nothing, since it
+        cannot tell where what it sees stands, nor whether it stands in a visibility region.
+    synchronous : bool
+        False (the default, for robots): a replan runs in a background thread and
+        :meth:`SearchAgent.step` waits for it at most what is left of ``step_budget``; until
+        it is done the robot follows its previous plan, and a plan that arrives later is
+        adopted at the next step. True: every replan finishes inside the step that asked
+        for it (lock-step, deterministic: the same observations give the same commands;
+        :func:`semsearch.eval.run_episode` and the benchmark sweeps run so).
+    step_budget : float
+        [s] of wall time a step may spend waiting for a background replan, > 0 (default
+        0.05). The step's own work (the object map, rooms, the completion check) comes on
+        top; it does not grow with the map's size.
     """
 
     robot_radius: float = 0.18
@@ -239,6 +270,9 @@ class AgentConfig:
     unreachable_retry: float = 30.0
     candidate_boost: float = 10.0
     candidate_radius: float = 3.0
+    lost_sigma: float = 2.0
+    synchronous: bool = False
+    step_budget: float = 0.05
 
     def __post_init__(self) -> None:
         for name, unit in (
@@ -254,12 +288,16 @@ class AgentConfig:
             ("commitment_radius", "m"),
             ("unreachable_retry", "s"),
             ("candidate_radius", "m"),
+            ("lost_sigma", "m"),
+            ("step_budget", "s"),
         ):
             check_positive(name, getattr(self, name), unit)
         check_nonnegative("clearance", self.clearance, "m")
         check_nonnegative("hit_memory", self.hit_memory, "s")
         check_nonnegative("hit_memory_radius", self.hit_memory_radius, "m")
         check_nonnegative("neighbour_radius", self.neighbour_radius, "m")
+        if not isinstance(self.synchronous, (bool, np.bool_)):
+            raise TypeError(f"synchronous must be a bool, got {_short(self.synchronous)}")
         if not (isinstance(self.confirm_rate, (int, float)) and 0.0 <= self.confirm_rate <= 1.0):
             raise ValueError(f"confirm_rate must lie in [0, 1], got {self.confirm_rate!r}")
         q = self.detection_probability
@@ -343,10 +381,41 @@ def _near(
     return out
 
 
+def _position_sigma(pose_cov: NDArray[np.float64]) -> float:
+    """The largest standard deviation of the position belief [m] (x-y block of the pose
+    covariance; its largest eigenvalue, in closed form for a symmetric 2 x 2)."""
+    a, b, d = float(pose_cov[0, 0]), float(pose_cov[0, 1]), float(pose_cov[1, 1])
+    half = 0.5 * (a + d)
+    return math.sqrt(max(half + math.hypot(0.5 * (a - d), b), 0.0))
+
+
 def _disk(radius_cells: float) -> NDArray[np.bool_]:
     r = max(0, math.floor(radius_cells))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     return np.asarray(xx * xx + yy * yy <= radius_cells * radius_cells + 1e-9)
+
+
+#: What a background replan decides, taken whole by :meth:`SearchAgent._adopt`.
+_PLAN_FIELDS = (
+    "_goal", "_solution", "_mdp", "_coarse", "_path_xy", "_approach", "_plan_time", "_plan_grid",
+    "_plan_regime", "_planned", "_looking", "_heading_to",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class _PlanState:
+    """What a replan may add to, as it was when the replan started."""
+
+    unreachable: frozenset[int]
+    rejected: frozenset[int]
+    blocked: Any
+    invalidations: int
+    seg_grid: Any
+
+    @classmethod
+    def of(cls, agent: SearchAgent) -> _PlanState:
+        return cls(frozenset(agent.unreachable_objects), frozenset(agent.rejected_objects), agent._blocked,
+                   agent._invalidations, agent._seg_grid)
 
 
 class SearchAgent:
@@ -368,8 +437,19 @@ class SearchAgent:
     config : AgentConfig
         Robot and loop settings.
     fused_map : FusedMap or None
-        A map from an earlier mission in the same building: its objects seed the object
-        map (the grid and rooms come from the new mission's SLAM).
+        A map from an earlier mission in the same building and world frame: its objects
+        seed the object map, and its grid is merged into every frame's SLAM grid (live
+        cells win, :func:`~semsearch.mapping.merge_grids`), so the robot plans through
+        known space toward remembered objects from the first frame; exploration frontiers
+        are those of what this mission's scans have swept
+        (:class:`~semsearch.mapping.lifelong.MissionCoverage`). A remembered object
+        is declared only after this mission detects it again (``confirm_hits``); one whose
+        existence prior (``mobility``, from the time since it was last seen) is below 1/2
+        and that is in view but never detected is set aside for the mission: it has
+        probably moved.
+    mobility : MobilityModel or None
+        Per-class mobility rates of remembered objects; default
+        :meth:`MobilityModel.default() <semsearch.mapping.mobility.MobilityModel.default>`.
     rng : int, Generator or None
         Seeds the solver's trial sampling.
 
@@ -392,6 +472,7 @@ class SearchAgent:
         config: AgentConfig | None = None,
         fused_map: FusedMap | None = None,
         rng: Any = None,
+        mobility: MobilityModel | None = None,
     ) -> None:
         if not isinstance(target, str) or not target:
             raise TypeError(f"target must be a non-empty str, got {_short(target)}")
@@ -432,6 +513,13 @@ class SearchAgent:
         self._track: RoomTrack | None = None
         self._seg_grid: OccupancyGrid | None = None
         self._fused: FusedMap | None = fused_map
+        # Lifelong: the saved grid merged into each frame's, the swept cells of this mission,
+        # and the existence prior of each remembered object (set at the first frame).
+        self._saved_grid = None if fused_map is None else fused_map.grid
+        self._coverage = None if fused_map is None else MissionCoverage(self.config.visibility_range[1])
+        self._mobility = MobilityModel.default() if mobility is None else mobility
+        #: Prior existence probability of each object of the saved map at the first frame.
+        self.remembered_existence: dict[int, float] = {}
         self._goal: Goal | None = None
         self._planned = False
         self._solution: Solution | None = None
@@ -459,11 +547,18 @@ class SearchAgent:
         self._seen_now: set[int] = set()
         self._last_hit: dict[int, tuple[float, NDArray[np.float64], float]] = {}
         self._now = 0.0
+        self._last_time: float | None = None
+        self._lost = False
         self._probs = np.zeros(0)
         self._pose = np.zeros(3)
         self._history: list[tuple[float, NDArray[np.float64], float]] = []
         self._recovery_until = -math.inf
         self._approach = False
+        # The background replan under way (asynchronous mode): (future, worker, before).
+        self._job: tuple[Any, SearchAgent, _PlanState] | None = None
+        self._executor: Any = None
+        self._invalidations = 0
+        self._rooms_stale = False
         #: How often the robot backed off after driving without moving.
         self.n_recoveries = 0
         self.cycles: list[PlanningCycle] = []
@@ -501,16 +596,31 @@ class SearchAgent:
 
     # -- the loop ------------------------------------------------------------------------------
     def step(self, observation: Observation) -> Command:
-        """Take one frame; return the command for the robot."""
+        """Take one frame; return the command for the robot.
+
+        With ``AgentConfig.synchronous`` False (the default) a replan runs in a background
+        thread and this call waits for it at most ``AgentConfig.step_budget``
+        (:class:`AgentConfig`); call :meth:`close` when done with the agent to end the thread.
+        """
+        t_step = _time.perf_counter()
         if not isinstance(observation, Observation):
             raise TypeError(f"observation must be an Observation, got {_short(observation)}")
         if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
             return self._stop_command()
         obs = observation
+        if self._last_time is not None and obs.time < self._last_time:
+            raise ValueError(
+                f"observation.time must not go backwards, got {obs.time!r} after {self._last_time!r} "
+                "(a restarted clock needs a new SearchAgent; pass fused_map=agent.fused_map to keep the map)"
+            )
+        self._last_time = float(obs.time)
         grid: OccupancyGrid = obs.grid
+        if self._saved_grid is not None:
+            grid = self._lifelong_grid(obs)
         pose = np.asarray(obs.pose_mean, dtype=np.float64)
         pose_cov = np.asarray(obs.pose_cov, dtype=np.float64)
         self._pose = pose
+        self._lost = _position_sigma(pose_cov) > self.config.lost_sigma
         self._retry_unreachable(obs.time)
         self._retry_blocked(obs.time, grid)
         change = self._objects.update(list(obs.detections), pose, pose_cov, obs.time)
@@ -521,8 +631,10 @@ class SearchAgent:
             self._last_hit[i] = (float(obs.time), pose.copy(), -math.inf if last is None else last[0])
         self._now = float(obs.time)
         rooms = self._update_rooms(grid)
-        self._fused = FusedMap.fuse(
-            grid, self._objects.objects, rooms, classes=self._objects.classes, stamp=obs.time
+        # Checked at the boundary (the Observation, the ObjectMap, track_rooms): no whole-map
+        # validation passes per frame.
+        self._fused = FusedMap._fuse_trusted(
+            grid, tuple(self._objects.objects), rooms, self._objects.classes, obs.time
         )
         # p_i(c_T) of this frame's objects, in fused-map order: read by the completion check
         # and the regime test, computed once per frame.
@@ -532,8 +644,16 @@ class SearchAgent:
         if done is not None:
             self._declare(done)
             return self._stop_command()
-        if self._should_replan(obs, grid, pose):
-            self._replan(obs, grid, pose, pose_cov)
+        if self._job is not None:
+            self._collect_plan(0.0)
+            if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
+                return self._stop_command()
+        if self._job is None and self._should_replan(obs, grid, pose):
+            if self.config.synchronous:
+                self._replan(obs, grid, pose, pose_cov)
+            else:
+                self._start_replan(obs, grid, pose, pose_cov)
+                self._collect_plan(self.config.step_budget - (_time.perf_counter() - t_step))
             if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
                 return self._stop_command()
         v, w = self._recover(obs.time, pose)
@@ -542,11 +662,122 @@ class SearchAgent:
         self._history.append((float(obs.time), pose.copy(), v))
         return Command(v=v, omega=w, path=self._path_xy, status=self._status.name)
 
+    def _lifelong_grid(self, obs: Observation) -> OccupancyGrid:
+        """The saved map merged into this frame's SLAM grid; records the swept cells and, at
+        the first frame, the remembered objects' existence priors (class docstring)."""
+        grid = merge_grids(self._saved_grid, obs.grid)  # type: ignore[arg-type]
+        if not self.remembered_existence and self._fused is not None:
+            for o in self._fused.objects:
+                cls = self._objects.classes[o.most_likely_class]
+                self.remembered_existence[o.id] = self._mobility.existence(cls, float(obs.time) - o.last_seen)
+        if self._coverage is not None and obs.scan_ranges is not None and obs.scan_angles is not None:
+            self._coverage.update(grid, obs.pose_mean, obs.scan_angles, obs.scan_ranges)
+        else:
+            self._coverage = None  # no scans: explore the merged grid's own frontiers
+        return grid
+
+    # -- background planning (AgentConfig.synchronous = False) -----------------------------
+    def close(self) -> None:
+        """Wait for a background replan under way and end the planning thread."""
+        if self._job is not None:
+            self._collect_plan(None)
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)
+            self._executor = None
+
+    def __enter__(self) -> SearchAgent:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _start_replan(
+        self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64], pose_cov: NDArray[np.float64]
+    ) -> None:
+        """Start :meth:`_replan` in the planning thread, on a copy of the agent whose
+        mutable state is its own (:meth:`_adopt` merges it back)."""
+        if self._executor is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="semsearch-planner")
+        before = _PlanState.of(self)
+        worker = copy.copy(self)
+        worker._job = None
+        worker._executor = None
+        worker.unreachable_objects = set(self.unreachable_objects)
+        worker._unreachable_at = dict(self._unreachable_at)
+        worker.rejected_objects = set(self.rejected_objects)
+        worker._exhausted = None if self._exhausted is None else self._exhausted.copy()
+        if self._coverage is not None:  # updated in place by this thread's scans
+            worker._coverage = self._coverage.snapshot()
+        worker.cycles = []
+        resegment, self._rooms_stale = self._rooms_stale, False
+        future = self._executor.submit(worker._background_replan, obs, grid, pose.copy(), pose_cov.copy(),
+                                       resegment)
+        self._job = (future, worker, before)
+
+    def _background_replan(
+        self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64], pose_cov: NDArray[np.float64],
+        resegment: bool,
+    ) -> None:
+        """The planning thread's job: the rooms first when they are due, then the replan."""
+        if resegment:
+            fused = self._fused
+            assert fused is not None
+            labels = self._segment_rooms(grid)
+            self._fused = FusedMap._fuse_trusted(grid, fused.objects, labels, fused.classes, fused.stamp)
+        self._replan(obs, grid, pose, pose_cov)
+
+    def _collect_plan(self, wait: float | None) -> None:
+        """Adopt the background replan if it is done, waiting at most ``wait`` [s]
+        (None: until it is)."""
+        assert self._job is not None
+        future, worker, before = self._job
+        if wait is not None and not future.done():
+            from concurrent.futures import TimeoutError as _Timeout
+
+            try:
+                future.result(timeout=max(0.0, wait))
+            except _Timeout:
+                return
+            except BaseException:
+                pass  # raised again below, from the main thread
+        self._job = None
+        future.result()  # a replan's exception is the step's
+        self._adopt(worker, before)
+
+    def _adopt(self, worker: SearchAgent, before: _PlanState) -> None:
+        """Take the plan of a finished background replan, and merge what it set aside
+        with what this thread changed meanwhile (both only add, except the retries)."""
+        for name in _PLAN_FIELDS:
+            setattr(self, name, getattr(worker, name))
+        if self._status not in (MissionStatus.DONE, MissionStatus.FAILED):
+            self._status = worker._status
+        added = worker.unreachable_objects - before.unreachable
+        self.unreachable_objects |= added
+        for oid in added:
+            self._unreachable_at[oid] = worker._unreachable_at[oid]
+        self.rejected_objects |= worker.rejected_objects - before.rejected
+        ex, mine = worker._exhausted, self._exhausted
+        if ex is not None and mine is not None and mine.shape == ex.shape:
+            ex = ex | mine
+        self._exhausted = ex
+        if worker._blocked is not before.blocked:  # the replan set frontier cells aside
+            self._blocked = worker._blocked
+        self.cycles.extend(worker.cycles)
+        if worker._seg_grid is not before.seg_grid and self._seg_grid is before.seg_grid:
+            # The planning thread re-segmented, and this thread did not meanwhile.
+            self._track, self._seg_grid = worker._track, worker._seg_grid
+        if self._invalidations != before.invalidations:
+            self._planned = False  # this thread asked for a new plan while that one was made
+
     #: How reward images are built from weight images (the baseline overrides it).
     _reward_builder = staticmethod(gaussian_reward)
 
     # -- rooms ---------------------------------------------------------------------------------
     def _changed_fraction(self, old: OccupancyGrid | None, new: OccupancyGrid) -> float:
+        if old is new:  # a SLAM that publishes its map less often than the pose
+            return 0.0
         if (
             old is None
             or old.shape != new.shape
@@ -560,6 +791,24 @@ class SearchAgent:
         old = self._seg_grid
         if self._track is not None and self._changed_fraction(old, grid) < self.config.map_change_fraction:
             return self._track.labels
+        if (
+            not self.config.synchronous
+            and self._track is not None
+            and old is not None
+            and old.shape == grid.shape
+            and old.origin == grid.origin
+            and old.resolution == grid.resolution
+        ):
+            # Asynchronous: the planning thread re-segments with its next replan (a
+            # building's segmentation takes longer than a step may); the labels of the
+            # last segmentation serve meanwhile (same grid geometry, so they still fit).
+            self._rooms_stale = True
+            return self._track.labels
+        return self._segment_rooms(grid)
+
+    def _segment_rooms(self, grid: OccupancyGrid) -> NDArray[np.int32]:
+        """Segment ``grid`` into rooms, keeping the IDs of the last segmentation."""
+        old = self._seg_grid
         labels = segment_rooms(grid)
         previous = self._track
         offset = (0, 0)
@@ -611,16 +860,21 @@ class SearchAgent:
                 continue
             hits, misses = self._hits.get(obj.id, 0), self._misses.get(obj.id, 0)
             if misses * q >= cfg.reject_misses and misses * q > (3.0 - q) * hits:
-                if hits == 0:
+                if hits == 0 and self.remembered_existence.get(obj.id, 1.0) < 0.5:
+                    self.rejected_objects.add(obj.id)  # a remembered object that has probably moved
+                elif hits == 0:
                     # Never detected in this mission (an earlier map's object): the map may
-                    # show a line of sight where there is none. Look from elsewhere later.
+                    # show a line of sight where there is none. Look from elsewhere later
+                    # (a remembered object keeps its misses: a few stray hits later must
+                    # not confirm it).
                     self._set_unreachable(obj.id, self._now)
-                    self._misses[obj.id] = 0
+                    if obj.id not in self.remembered_existence:
+                        self._misses[obj.id] = 0
                 else:
                     self.rejected_objects.add(obj.id)
-                self._planned = False  # form the goal again without it
+                self._invalidate_plan()  # form the goal again without it
                 continue
-            seen = obj.id in self._seen_now and self._in_range(obj)
+            seen = obj.id in self._seen_now and self._in_range(obj) and not self._lost
             rate_ok = hits >= cfg.confirm_rate * q * (hits + misses)
             if found is None and seen and hits >= cfg.confirm_hits and rate_ok:
                 found = (obj, float(probs[i]))
@@ -667,7 +921,14 @@ class SearchAgent:
         if not grid.cell_inside(rc[None])[0]:
             return False
         d_min, d_max = cfg.visibility_range
+        if obj.id in self.remembered_existence:  # lifelong: as _look_again placed the robot
+            return bool(remembered_visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
         return bool(visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
+
+    def _invalidate_plan(self) -> None:
+        """Replan at the next step (also after a background replan that started before)."""
+        self._planned = False
+        self._invalidations += 1
 
     def _set_unreachable(self, object_id: int, now: float) -> None:
         self.unreachable_objects.add(object_id)
@@ -683,7 +944,7 @@ class SearchAgent:
         self._blocked = None
         if mask.shape == grid.shape and int(np.count_nonzero(grid.data != -1)) <= known:
             self._mark_exhausted(grid, mask)
-        self._planned = False
+        self._invalidate_plan()
 
     def _block(self, grid: OccupancyGrid, cells: NDArray[np.bool_], now: float) -> None:
         if self._blocked is not None and self._blocked[0].shape == grid.shape:
@@ -744,7 +1005,7 @@ class SearchAgent:
 
     # -- planning ---------------------------------------------------------------------------------
     def _should_replan(self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64]) -> bool:
-        if not self._planned:
+        if not self._planned or self._rooms_stale:
             return True
         since = obs.time - self._plan_time
         if since >= self.config.replan_period:
@@ -836,7 +1097,8 @@ class SearchAgent:
     def _frontier_detector(
         self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
     ) -> Sequence[FrontierEdge]:
-        edges = detect_frontiers(grid, rooms, min_size)
+        view = grid if self._coverage is None else self._coverage.view(grid)  # lifelong: what was swept
+        edges = detect_frontiers(view, rooms, min_size)
         ex = self._exhausted
         if ex is None or ex.shape != grid.shape:
             ex = None
@@ -868,9 +1130,7 @@ class SearchAgent:
         if not aside:
             return fused
         objs = tuple(o for o in fused.objects if o.id not in aside)
-        return FusedMap(
-            grid=fused.grid, classes=fused.classes, objects=objs, rooms=fused.rooms, stamp=fused.stamp
-        )
+        return FusedMap._fuse_trusted(fused.grid, objs, fused.rooms, fused.classes, fused.stamp)
 
     def _mark_exhausted(self, grid: OccupancyGrid, cells: NDArray[np.bool_]) -> None:
         if self._exhausted is None or self._exhausted.shape != grid.shape:
@@ -878,13 +1138,37 @@ class SearchAgent:
         self._exhausted |= cells
 
     def _project(self, goal: Goal, factor: int, free: NDArray[np.bool_], res: float) -> tuple[Any, Any]:
-        """Target states and reward of the coarse planning grid (module docstring)."""
+        """Target states and reward of the coarse planning grid (module docstring).
+
+        The dilation and the maximum filter reach ``half`` cells, so they run inside the
+        bounding box of the targets and the nonzero reward grown by that much, aligned to
+        the planning blocks; outside it both are zero. The result equals the whole-grid
+        computation, at a cost that follows the explored part of the map.
+        """
         fp = _disk(self.config.reach / res)
-        term = ndimage.binary_dilation(goal.target_mask, structure=fp)
-        reward = ndimage.maximum_filter(np.asarray(goal.reward), footprint=fp, mode="constant", cval=0.0)
-        term_c = coarsen_mask(term, factor, rule="any") & free
-        reward_c = coarsen_values(reward, factor, how="max")[: free.shape[0], : free.shape[1]]
-        term_c = term_c[: free.shape[0], : free.shape[1]]
+        half = fp.shape[0] // 2
+        mask = goal.target_mask
+        values = np.asarray(goal.reward)
+        hc, wc = free.shape
+        term_c = np.zeros((hc, wc), bool)
+        reward_c = np.zeros((hc, wc), np.float64)
+        boxes = [b for b in (support_box(mask, half), support_box(values != 0.0, half)) if b[0].stop > 0]
+        if not boxes:
+            return reward_c, term_c
+        h, w = mask.shape
+        r0 = min(b[0].start for b in boxes) // factor * factor
+        c0 = min(b[1].start for b in boxes) // factor * factor
+        r1 = min(-(-max(b[0].stop for b in boxes) // factor) * factor, h)
+        c1 = min(-(-max(b[1].stop for b in boxes) // factor) * factor, w)
+        term = ndimage.binary_dilation(mask[r0:r1, c0:c1], structure=fp)
+        reward = ndimage.maximum_filter(values[r0:r1, c0:c1], footprint=fp, mode="constant", cval=0.0)
+        tc = coarsen_mask(term, factor, rule="any")
+        rc = coarsen_values(reward, factor, how="max")
+        R0, C0 = r0 // factor, c0 // factor
+        R1, C1 = min(R0 + tc.shape[0], hc), min(C0 + tc.shape[1], wc)
+        term_c[R0:R1, C0:C1] = tc[: R1 - R0, : C1 - C0]
+        reward_c[R0:R1, C0:C1] = rc[: R1 - R0, : C1 - C0]
+        term_c &= free
         return reward_c, term_c
 
     def _replan(
@@ -922,6 +1206,15 @@ class SearchAgent:
                 self._set_plan(
                     None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
                     "every frontier left is unreachable for now; looking around",
+                )
+                return
+            if goal.status is MissionStatus.FAILED and not self._in_known_space(grid, pose):
+                # The pose belief puts the robot off its map (or where the map knows no free
+                # space near it): "nothing left to explore" would be a statement about a map
+                # it does not stand in. Look around until the map and the pose agree.
+                self._set_plan(
+                    None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
+                    "the pose lies outside the known free space of the map; looking around",
                 )
                 return
             if goal.status is MissionStatus.FAILED:
@@ -995,6 +1288,18 @@ class SearchAgent:
             f"no reachable goal in {_MAX_GOAL_ATTEMPTS} attempts; looking around",
         )
 
+    def _in_known_space(self, grid: OccupancyGrid, pose: NDArray[np.float64]) -> bool:
+        """The robot's position lies on the grid with a free cell of the map within the
+        robot's radius: the map knows where the robot stands, so a map with no frontier
+        left means there is nothing left to explore from here."""
+        rc = grid.world_to_cell(pose[None, :2])[0]
+        h, w = grid.shape
+        if not (0 <= rc[0] < h and 0 <= rc[1] < w):
+            return False
+        r = max(1, math.ceil(self.config.robot_radius / grid.resolution))
+        win = grid.data[max(0, rc[0] - r) : rc[0] + r + 1, max(0, rc[1] - r) : rc[1] + r + 1]
+        return bool(np.any(win == 0))
+
     def _look_again(self, goal: Goal, obj: Any, grid: OccupancyGrid, pose_cov: NDArray[np.float64]) -> Goal:
         """REDUCE_UNCERTAINTY of a confident object that is not in view.
 
@@ -1004,6 +1309,10 @@ class SearchAgent:
         d_min, d_max = self.config.visibility_range
         d_max = max(0.5 * (d_min + d_max), d_max - self.config.reach)
         region = visibility_region(grid, obj.mean, d_min, d_max)
+        if self._saved_grid is not None and not region.any():
+            # A remembered object amid cells no mission has seen (the inside of the furniture
+            # it stands on): unknown cells near it do not hide it, walls and furniture do.
+            region = remembered_visibility_region(grid, obj.mean, d_min, d_max)
         cov_xy = _grid_cov(pose_cov, grid.origin[2])
         reward = self._reward_builder(region.astype(np.float64), cov_xy, grid.resolution)
         return Goal(
@@ -1108,7 +1417,7 @@ class SearchAgent:
             return -0.5 * cfg.max_v, 0.0
         if self._recovery_until > -math.inf:
             self._recovery_until = -math.inf
-            self._planned = False  # replan from where the back-off left us
+            self._invalidate_plan()  # replan from where the back-off left us
             self._history.clear()
         hist = [h for h in self._history if now - h[0] <= cfg.stuck_time]
         self._history = hist

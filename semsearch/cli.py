@@ -5,6 +5,16 @@ search on a world: a procedurally generated house by default (no data files need
 ProcTHOR house JSON or a scenario file. It prints progress and a summary, and writes
 ``DIR/summary.json`` and, with the ``viz`` extra, ``DIR/episode.gif``.
 
+``semsearch worlds`` lists the world sources and the ProcTHOR houses shipped with the
+package (``--world procthor:NAME``). ``semsearch record --world SOURCE --target CLASS --seed N
+--out BAG`` writes one simulated search as a ROS 2 bag; ``semsearch replay BAG --target CLASS
+--out DIR`` runs the agent over a bag, open loop (both need the ``ros`` extra;
+:mod:`semsearch.eval.rosbag`).
+
+``semsearch bench --replay KEY --out DIR`` reruns one episode of the sweep in ``DIR`` and
+writes ``DIR/replays/<name>/episode.gif`` and ``summary.json`` (``--sweep S``: of sweep ``S``,
+into ``DIR``).
+
 ``semsearch bench --suite NAME --out DIR`` (or ``--worlds FOLDER --targets A,B``) runs a
 sweep of episodes (:func:`semsearch.eval.benchmark.run_benchmark`), resumable by running the
 same command again, and writes ``DIR/table.md``, ``DIR/table.csv`` (the paper's comparison
@@ -32,9 +42,19 @@ def _load_world(spec: str, seed: int) -> tuple[Any, Any]:
 
     if spec == "procedural":
         return generate_house(seed), None
+    if spec.startswith("procthor:"):
+        from semsearch.sim.houses import load_packaged_house
+
+        try:
+            return load_packaged_house(spec.split(":", 1)[1]), None
+        except ValueError as exc:
+            raise SystemExit(f"semsearch: --world {spec!r}: {exc}") from None
     path = Path(spec)
     if not path.is_file():
-        raise SystemExit(f"semsearch demo: --world {spec!r}: no such file (or use 'procedural')")
+        raise SystemExit(
+            f"semsearch: --world {spec!r}: no such file (or use 'procedural' or 'procthor:NAME', "
+            "see semsearch worlds)"
+        )
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as exc:
@@ -128,6 +148,8 @@ def _bench(args: argparse.Namespace) -> int:
         suite,
     )
 
+    if args.replay is not None:
+        return _bench_replay(args)
     if (args.suite is None) == (args.worlds is None):
         raise SystemExit("semsearch bench: give exactly one of --suite NAME and --worlds FOLDER")
     defaults = SUITE_DEFAULTS.get(args.suite or "", {"starts": 5, "seeds": 5, "time_budget": 1000.0})
@@ -196,6 +218,30 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_replay(args: argparse.Namespace) -> int:
+    """``bench --replay KEY --out DIR [--sweep SWEEP]``: rerun one logged episode."""
+    from semsearch.eval.replay import replay_episode, replay_slug
+
+    sweep = Path(args.sweep) if args.sweep is not None else Path(args.out)
+    out = Path(args.out) if args.sweep is not None else sweep / "replays" / replay_slug(args.replay)
+    print(f"semsearch bench: replaying {args.replay!r} of {sweep} into {out}", file=sys.stderr)
+    try:
+        summary = replay_episode(sweep, args.replay, out)
+    except ValueError as exc:
+        raise SystemExit(f"semsearch bench: {exc}") from None
+    print(
+        f"success {summary['success']}  ({summary['reason'] or 'declared the target in view'}), "
+        f"class {summary['failure']}, path {summary['path_length']:.1f} m, "
+        f"sim time {summary['sim_time']:.0f} s"
+    )
+    if summary["logged_matches"]:
+        print("the replay matches the logged episode")
+    else:
+        print(f"the replay differs from the logged episode in {', '.join(summary['differing_fields'])}")
+    print(f"wrote {out / 'summary.json'}" + (f", {out / 'episode.gif'}" if summary["frames"] else ""))
+    return 0 if summary["logged_matches"] else 1
+
+
 def _final_metrics(row: dict[str, Any], cls: Any) -> dict[str, Any]:
     trace = row.get("trace") or {}
     return {f: (trace.get(f) or [None])[-1] for f in cls.__dataclass_fields__}
@@ -226,6 +272,74 @@ def _bench_figures(runs: list[dict[str, Any]], out: Path) -> list[str]:
     return written
 
 
+def _worlds(args: argparse.Namespace) -> int:
+    from semsearch.sim.houses import packaged_house_doc, packaged_houses
+
+    print("World sources for --world (demo, record) and suites:")
+    print("  procedural                a generated house (the seed picks it)")
+    print("  PATH                      a ProcTHOR house JSON or a scenario file (docs/scenario.md)")
+    print(f"  procthor:NAME             one of the {len(packaged_houses())} ProcTHOR houses shipped "
+          "with semsearch (Apache-2.0):")
+    for name in packaged_houses():
+        doc = packaged_house_doc(name)
+        types: dict[str, int] = {}
+        for room in doc.get("rooms", []):
+            rt = str(room.get("roomType", "?"))
+            types[rt] = types.get(rt, 0) + 1
+        rooms = ", ".join(f"{n} {t}" for t, n in sorted(types.items()))
+        n = len(doc.get("rooms", []))
+        print(f"    procthor:{name:<20} {n:2d} room{'s' if n != 1 else ' '} ({rooms}), "
+              f"{len(doc.get('objects', []))} objects")
+    return 0
+
+
+def _record(args: argparse.Namespace) -> int:
+    from semsearch._validation import check_rng
+    from semsearch.eval.rosbag import record_episode
+
+    world, episode = _load_world(args.world, args.seed)
+    target = args.target or (episode.target if episode is not None else "Television")
+    start = episode.start if episode is not None else world.sample_start(check_rng(args.seed))
+    print(f"semsearch record: world {world.name!r}, target {target!r}, seed {args.seed} into {args.out}",
+          file=sys.stderr)
+    t0 = time.perf_counter()
+    try:
+        result = record_episode(
+            world, start, target, args.out, method=args.method, seed=args.seed,
+            time_budget=args.time_budget, map_every=args.map_every, storage=args.storage,
+        )
+    except ImportError as exc:
+        raise SystemExit(f"semsearch record: {exc}") from None
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"semsearch record: {exc}") from None
+    print(f"success {result.success} ({result.reason or 'declared the target in view'}), sim time "
+          f"{result.sim_time:.1f} s, wall {time.perf_counter() - t0:.1f} s")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from semsearch.eval.rosbag import replay_bag, write_replay
+
+    topics = {"map": args.map_topic, "pose": args.pose_topic, "detections": args.detections_topic}
+    classes = [c for c in args.classes.split(",") if c] if args.classes else None
+    t0 = time.perf_counter()
+    try:
+        result = replay_bag(args.bag, args.target, method=args.method, seed=args.seed, classes=classes,
+                            topics=topics, frame_every=args.frame_every)
+    except ImportError as exc:
+        raise SystemExit(f"semsearch replay: {exc}") from None
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"semsearch replay: {exc}") from None
+    s = result.summary
+    d = s["declared"]
+    print(f"{s['steps']} agent steps over {s['duration']:.1f} s of the bag, final status {s['final_status']}"
+          + (f", declared {d['class_name']} at ({d['mean'][0]:.2f}, {d['mean'][1]:.2f}) m" if d else ""))
+    written = write_replay(result, args.out, title=f"replay: {args.target} in {Path(args.bag).name}")
+    print(f"wrote {', '.join(str(p) for p in written)} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``semsearch`` command."""
     from semsearch import __version__
@@ -237,14 +351,15 @@ def main(argv: list[str] | None = None) -> int:
     demo.add_argument("--target", default=None, help="class to find (default Television)")
     demo.add_argument("--seed", type=int, default=0, help="seed of the world, start and noise")
     demo.add_argument(
-        "--world", default="procedural", help="'procedural', a ProcTHOR house JSON or a scenario file"
+        "--world", default="procedural",
+        help="'procedural', 'procthor:NAME' (semsearch worlds), a ProcTHOR house JSON or a scenario file"
     )
     demo.add_argument("--out", default="out", help="output folder")
     demo.add_argument("--method", default="full", choices=("full", "no_prior", "no_ur", "frontier"))
     demo.add_argument("--time-budget", type=float, default=1000.0, help="[s] of simulated time")
     demo.add_argument("--frame-every", type=float, default=2.0, help="[s] between GIF frames")
     bench = sub.add_parser("bench", help="run a benchmark sweep and write the paper's tables")
-    bench.add_argument("--suite", default=None, help="a shipped suite: paper or smoke")
+    bench.add_argument("--suite", default=None, help="a shipped suite: paper, dev or smoke")
     bench.add_argument(
         "--worlds", default=None, help="a folder of worlds (ProcTHOR JSON, scenarios, R2V jsonl)"
     )
@@ -264,7 +379,42 @@ def main(argv: list[str] | None = None) -> int:
         "authors' 1.1); the agents get the matching detector model",
     )
     bench.add_argument("--out", default="bench", help="output folder (rerun to resume)")
+    bench.add_argument(
+        "--replay", default=None, metavar="KEY",
+        help="rerun the episode KEY of the sweep in --out (or --sweep) and write its GIF and summary",
+    )
+    bench.add_argument(
+        "--sweep", default=None, help="with --replay: the sweep folder (then the files go to --out itself)"
+    )
+    sub.add_parser("worlds", help="list the world sources, and the ProcTHOR houses shipped with semsearch")
+    rec = sub.add_parser("record", help="record one simulated search as a ROS 2 bag (needs the ros extra)")
+    rec.add_argument("--world", default="procedural", help="'procedural', 'procthor:NAME' or a file")
+    rec.add_argument("--target", default=None, help="class to find (default Television)")
+    rec.add_argument("--seed", type=int, default=0, help="seed of the world, start and noise")
+    rec.add_argument("--out", required=True, help="the bag folder to create (must not exist)")
+    rec.add_argument("--method", default="full", choices=("full", "no_prior", "no_ur", "frontier"))
+    rec.add_argument("--time-budget", type=float, default=1000.0, help="[s] of simulated time")
+    rec.add_argument("--map-every", type=float, default=1.0, help="[s] between /map messages (0: every step)")
+    rec.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"), help="rosbag2 storage plugin")
+    rep = sub.add_parser("replay", help="run the agent over a recorded ROS 2 bag, open loop (ros extra)")
+    rep.add_argument("bag", help="a rosbag2 folder (or its .mcap / .db3 file)")
+    rep.add_argument("--target", required=True, help="class to find")
+    rep.add_argument("--out", default="replay", help="output folder: summary.json, commands.csv, replay.gif")
+    rep.add_argument("--seed", type=int, default=0, help="seed of the agent's solver")
+    rep.add_argument("--method", default="full", choices=("full", "no_prior", "no_ur", "frontier"))
+    rep.add_argument("--classes", default=None, help="the agent's classes, comma separated (default: the "
+                     "class ids of the bag's detections)")
+    rep.add_argument("--map-topic", default="/map", help="nav_msgs/msg/OccupancyGrid topic")
+    rep.add_argument("--pose-topic", default="/pose", help="PoseWithCovarianceStamped topic")
+    rep.add_argument("--detections-topic", default="/detections", help="Detection3DArray topic")
+    rep.add_argument("--frame-every", type=float, default=2.0, help="[s] between GIF frames")
     args = parser.parse_args(argv)
+    if args.command == "worlds":
+        return _worlds(args)
+    if args.command == "record":
+        return _record(args)
+    if args.command == "replay":
+        return _replay(args)
     if args.command == "demo":
         return _demo(args)
     if args.command == "bench":

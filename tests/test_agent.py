@@ -16,6 +16,9 @@ from semsearch.sim import Simulator, World
 from tests.sim._worlds import two_room_world
 
 CLASSES = ("Bed", "Sofa", "TVStand", "Television", "Toilet")
+#: Lock-step planning: these tests compare commands and outcomes, which a background replan
+#: (the default, AgentConfig.synchronous=False) would make depend on the machine's speed.
+SYNC = AgentConfig(synchronous=True)
 
 
 @pytest.fixture(scope="module")
@@ -26,6 +29,7 @@ def prior():
 def run(world: World, start, target="Television", *, seed=0, budget=300.0, agent_cls=SearchAgent,
         prior=None, record=False, **agent_kw):
     sim = Simulator(world, start, rng=seed, target=target, classes=CLASSES, time_budget=budget)
+    agent_kw.setdefault("config", SYNC)
     agent = agent_cls(target, CLASSES, prior=prior, rng=seed, **agent_kw)
     obs = sim.reset(seed=seed)
     trace = []
@@ -100,7 +104,7 @@ def test_same_seed_same_episode(prior):
 def test_the_loop_runs_on_recorded_observations_without_a_simulator(prior):
     """The agent is a library: fed the same observations, it gives the same commands."""
     _, _, trace = run(two_room_world(), (0.4, 2.5, np.pi), prior=prior, seed=5, budget=120.0, record=True)
-    replay = SearchAgent("Television", CLASSES, prior=prior, rng=5)
+    replay = SearchAgent("Television", CLASSES, prior=prior, rng=5, config=SYNC)
     for obs, cmd in trace:
         again = replay.step(obs)
         assert isinstance(again, Command)
@@ -119,7 +123,7 @@ def test_a_saved_map_seeds_the_next_mission(prior, tmp_path):
     from semsearch.mapping import FusedMap
 
     old = FusedMap.load(tmp_path / "house.npz")
-    seeded = SearchAgent("Television", CLASSES, prior=prior, fused_map=old)
+    seeded = SearchAgent("Television", CLASSES, prior=prior, fused_map=old, config=SYNC)
     assert [o.id for o in seeded._objects.objects] == [o.id for o in old.objects]
     second, agent2, _ = run(world, start, prior=prior, seed=2, budget=400.0, fused_map=old)
     assert second.success, second.reason
@@ -134,7 +138,7 @@ def test_ablation_switches_reach_the_planner(prior):
     probs = {}
     for use_prior in (True, False):
         sim = Simulator(two_room_world(), (0.4, 2.5, 0.0), rng=0, target="Television", classes=CLASSES)
-        agent = SearchAgent("Television", CLASSES, prior=prior, rng=0,
+        agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC,
                             params=SearchParams(use_semantic_prior=use_prior))
         obs = sim.reset(seed=0)
         for _ in range(20):
@@ -219,7 +223,7 @@ def _feed(agent, xy, every, frames=120, other=None):
 
 
 def test_an_object_detected_every_frame_is_declared_after_confirm_hits(prior):
-    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     cmd, k = _feed(agent, (2.9, 1.0), every=1)
     assert cmd.status == "DONE" and cmd.declared is not None
     assert np.hypot(*(np.asarray(cmd.declared.mean) - (2.9, 1.0))) < 0.1
@@ -230,12 +234,12 @@ def test_a_duplicate_in_a_wall_detected_one_frame_in_ten_is_set_aside(prior):
     """The map shows no line of sight to a point inside a wall, so only the recent-hit rule
     makes the frames without a detection misses; without it, three hits in 30 frames
     would declare the duplicate."""
-    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     cmd, _ = _feed(agent, (3.5, 1.0), every=10)
     assert cmd.status != "DONE"
     assert [o.id for o in agent.fused_map.objects] == sorted(agent.rejected_objects)
     # Without the recent-hit rule the frames without it are not misses.
-    far = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=AgentConfig(hit_memory=0.0))
+    far = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=AgentConfig(hit_memory=0.0, synchronous=True))
     cmd_far, _ = _feed(far, (3.5, 1.0), every=10)
     assert cmd_far.status == "DONE"
 
@@ -244,14 +248,14 @@ def test_a_duplicate_that_takes_its_neighbours_frames_is_never_declared(prior):
     """Confused detections of a sofa in furniture cells (no line of sight on the map): one
     frame in three looks like a TV. They build a TV duplicate at the sofa, detected only in
     the frames the sofa is not; the sofa's detections are its misses."""
-    cfg = AgentConfig(hit_memory_radius=0.0)  # isolate the neighbour rule (the robot drifts)
+    cfg = AgentConfig(hit_memory_radius=0.0, synchronous=True)  # isolate the neighbour rule (the robot drifts)
     agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=cfg)
     cmd, _ = _feed(agent, (3.5, 1.0), every=3, other="Sofa")
     assert cmd.status != "DONE"
     names = {o.id: CLASSES[o.most_likely_class] for o in agent.fused_map.objects}
     assert sorted(names.values()) == ["Sofa", "Television"]  # the duplicate exists
     blind = SearchAgent("Television", CLASSES, prior=prior, rng=0,
-                        config=AgentConfig(hit_memory_radius=0.0, neighbour_radius=0.0))
+                        config=AgentConfig(hit_memory_radius=0.0, neighbour_radius=0.0, synchronous=True))
     cmd_blind, _ = _feed(blind, (3.5, 1.0), every=3, other="Sofa")
     assert cmd_blind.status == "DONE"  # what the rule prevents
 
@@ -269,7 +273,7 @@ def test_a_frontier_out_of_reach_is_retried_before_the_mission_fails(prior):
     data[38:42, 60:62] = 0  # the gap, 4 cells
     data[1:-1, 72:] = -1  # unknown beyond x = 3.6: a frontier along column 71
     grid = OccupancyGrid(data=data, resolution=0.05)
-    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     pose = np.array([1.0, 2.0, 0.0])
     statuses = {}
     for k in range(450):

@@ -23,11 +23,13 @@ ALLOWED = {
     "sim": {CORE, "mapping", "sim"},
     "testing": {CORE, "mapping", "prior", "planning", "testing"},
     "agent": {CORE, "mapping", "prior", "planning", "agent"},
-    "eval": {CORE, "mapping", "prior", "planning", "agent", "sim", "eval", "testing"},
-    "cli": {CORE, "mapping", "prior", "planning", "agent", "sim", "eval", "testing", "cli"},
+    # ROS 2 messages <-> semsearch types (semsearch.ros): the robot side's types, no sim.
+    "ros": {CORE, "mapping", "prior", "planning", "agent", "ros"},
+    "eval": {CORE, "mapping", "prior", "planning", "agent", "sim", "eval", "testing", "ros"},
+    "cli": {CORE, "mapping", "prior", "planning", "agent", "sim", "eval", "testing", "ros", "cli"},
 }
 LAYERS = set(ALLOWED) - {CORE}
-HEAVY = {"pgmpy", "matplotlib"}
+HEAVY = {"pgmpy", "matplotlib", "rosbags"}
 
 
 def layer_of(module: str) -> str:
@@ -77,6 +79,18 @@ def imports_of(path: Path, module: str | None = None):
             for alias in node.names:  # `from semsearch import mapping`
                 if target == "semsearch":
                     yield f"semsearch.{alias.name}", node.lineno, id(node) in top_level
+        elif _is_lazy_import(node):  # `ndi = lazy_module("scipy.ndimage")`: an edge, not eager
+            yield node.args[0].value, node.lineno, False
+
+
+def _is_lazy_import(node: ast.AST) -> bool:
+    """A call ``lazy_module("dotted.name")`` (semsearch._lazy)."""
+    if not isinstance(node, ast.Call) or len(node.args) != 1:
+        return False
+    func = node.func
+    name = func.id if isinstance(func, ast.Name) else func.attr if isinstance(func, ast.Attribute) else ""
+    arg = node.args[0]
+    return name == "lazy_module" and isinstance(arg, ast.Constant) and isinstance(arg.value, str)
 
 
 def python_files():
@@ -172,7 +186,8 @@ def test_package_imports_and_kernels_run_without_a_writable_numba_cache(tmp_path
         msgs = [str(w.message) for w in caught if "no writable cache" in str(w.message)]
         assert len(msgs) == 1, msgs
         print("ok")
-        """
+        """,
+        SEMSEARCH_WARMUP="0",  # warnings from the warm-up thread would race the recorder
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith("ok")
@@ -189,3 +204,101 @@ def test_numba_cache_error_other_than_locator_propagates(monkeypatch):
     monkeypatch.setattr(numba, "njit", lambda *a, **k: boom)
     with pytest.raises(RuntimeError, match="something else"):
         _jit.njit(lambda x: x)
+
+
+def test_the_checker_sees_a_lazy_edge(tmp_path):
+    bad = tmp_path / "probe.py"
+    bad.write_text(
+        "from semsearch._lazy import lazy_module\n"
+        "_k = lazy_module('semsearch.planning._kernels')\n"
+        "plt = lazy_module('matplotlib.pyplot')\n"
+    )
+    edges = list(imports_of(bad, module="semsearch.mapping.probe"))
+    assert ("semsearch.planning._kernels", 2, False) in edges  # an edge mapping -> planning
+    assert ("matplotlib.pyplot", 3, False) in edges  # lazy: not an eager heavy import
+
+
+#: What `import semsearch.agent` must leave unimported (issue 15: it took 5.4 s, mostly these).
+NOT_AT_AGENT_IMPORT = (
+    "scipy.stats", "scipy.ndimage", "scipy.optimize", "scipy.signal", "scipy.special",
+    "pgmpy", "matplotlib", "skimage", "networkx", "numba",
+    "semsearch.mapping._kernels", "semsearch.planning._kernels",
+)
+
+
+def test_import_agent_leaves_heavy_packages_unimported():
+    out = _run(
+        f"""
+        import sys
+        import semsearch.agent
+        from semsearch.agent import SearchAgent, AgentConfig  # noqa: F401
+        from semsearch.mapping import ObjectMap, segment_rooms, visibility_region  # noqa: F401
+        from semsearch.planning import GridMDP, solve  # noqa: F401
+        loaded = sorted(m for m in {NOT_AT_AGENT_IMPORT!r} if m in sys.modules)
+        print(loaded)
+        assert not loaded, loaded
+        """,
+        SEMSEARCH_WARMUP="0",
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_lazy_module_imports_on_first_use_and_sees_patches():
+    out = _run(
+        """
+        import sys
+        from semsearch._lazy import lazy_module
+        ndi = lazy_module("scipy.ndimage")
+        assert "scipy.ndimage" not in sys.modules and "not imported" in repr(ndi)
+        import numpy as np
+        lab, n = ndi.label(np.array([[1, 0, 1]]))
+        assert n == 2 and "scipy.ndimage" in sys.modules and "(imported)" in repr(ndi)
+        real = sys.modules["scipy.ndimage"]
+        saved = real.label
+        real.label = lambda a: "patched"   # a monkeypatch of the real module is seen
+        assert ndi.label(None) == "patched"
+        real.label = saved
+        missing = lazy_module("semsearch.no_such_module")
+        try:
+            missing.anything
+        except ModuleNotFoundError as exc:
+            assert "semsearch.no_such_module" in str(exc)
+        else:
+            raise AssertionError("a missing module must raise at first use")
+        print("ok")
+        """
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert out.stdout.strip().endswith("ok")
+
+
+def test_kernels_cache_in_the_user_cache_dir_when_the_install_is_read_only(tmp_path):
+    """A read-only site-packages (no in-tree __pycache__): numba falls back to the user
+    cache folder (XDG_CACHE_HOME), and a second process loads the kernel from there."""
+    code = """
+        import numba.core.caching as caching
+        impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+        impl._locator_classes = [c for c in impl._locator_classes
+                                 if c.__name__.lstrip("_") != "InTreeCacheLocator"]
+        assert len(impl._locator_classes) == 4, impl._locator_classes
+        import numpy as np
+        from semsearch.mapping import OccupancyGrid, line_of_sight
+        from semsearch.mapping import _kernels
+        grid = OccupancyGrid(data=np.zeros((6, 6), np.int8), resolution=0.1, origin=(0.0, 0.0, 0.0))
+        assert line_of_sight(grid, (0.05, 0.05), (0.55, 0.35))
+        d = _kernels.segments_clear
+        print(d._cache._cache_path, sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values()))
+        """
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(XDG_CACHE_HOME=str(tmp_path), SEMSEARCH_WARMUP="0", NUMBA_DISABLE_JIT="0")
+    runs = [
+        subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                       text=True, env=env, timeout=300, cwd=PKG.parent)
+        for _ in range(2)
+    ]
+    for out in runs:
+        assert out.returncode == 0, out.stderr
+    (path1, hits1, misses1), (path2, hits2, misses2) = (r.stdout.split() for r in runs)
+    assert path1 == path2 and path1.startswith(str(tmp_path)), path1
+    assert (int(hits1), int(misses1)) == (0, 1)
+    assert (int(hits2), int(misses2)) == (1, 0)

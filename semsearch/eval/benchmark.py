@@ -10,6 +10,8 @@ World sources (strings, so that a sweep can be written down and shipped to worke
 - ``"procedural:SEED"``: :func:`semsearch.sim.generate_house` with that seed, ensuring one
   object of each of the entry's targets;
 - a path to a ProcTHOR house JSON or a scenario file (``docs/scenario.md``);
+- ``"procthor:NAME"``: a ProcTHOR house shipped with the package
+  (:func:`semsearch.sim.houses.packaged_houses`, ``semsearch worlds``);
 - ``"r2v:PATH:INDEX"``: line ``INDEX`` (from 0) of an R2V ``.jsonl`` file.
 
 Decided here where the issue is silent:
@@ -19,7 +21,16 @@ Decided here where the issue is silent:
   the true visibility region of an instance of the target (an episode that starts with the
   target in view measures nothing: l_i = 0). It depends on the world, target and ``k``
   only: every method and seed shares it (paired comparisons). A scenario file's own
-  episodes give its first starts.
+  episodes give its first starts. The ``dev`` suite and folder suites use the ``clean``
+  rule instead (``SuiteEntry.start_rule``, issue 14, as Habitat ObjectNav's episode
+  generation): the same draws, redrawn while the start lies less than
+  :data:`CLEAN_START_MARGIN` (1 m) of geodesic distance from the target's visibility region
+  (:func:`semsearch.eval.triage.distance_to_region`); the ``paper`` suite keeps its starts.
+- **Categories.** A search whose target's visibility region cannot be reached from the start
+  (l_i infinite) is ``absent`` (its right outcome: FAILED without a declaration), the others
+  ``reachable``; every row records ``family`` (:func:`world_family`), ``category``,
+  ``failure`` (:func:`semsearch.eval.triage.classify_episode`), ``stuck_intervals`` and
+  ``path_overlap``; l_i itself is ``shortest_path_length`` (None when infinite).
 - **Seeds.** Episode seed ``s`` (0 .. seeds - 1) drives the simulator's noise and the
   agent's solver; methods share it.
 - **Determinism.** An episode is a pure function of its :class:`EpisodeSpec` (the agent's
@@ -34,6 +45,9 @@ Decided here where the issue is silent:
 - **Summary.** ``success`` and ``spl`` are means over all episodes; ``path_length``,
   ``time`` and ``planning_time`` are means over the successful ones (the cost of finding
   the target, as in the paper's comparison table), NaN when there are none.
+  ``success_reachable`` and ``spl_reachable`` are over reachable searches,
+  ``correct_failed`` over absent ones (:meth:`BenchmarkResults.family_summary`); the
+  tables add the per-family rows, the failure breakdown and :func:`paired_spl`.
 """
 
 from __future__ import annotations
@@ -66,6 +80,9 @@ from semsearch.sim import DetectorConfig
 
 __all__ = [
     "ALL_METHODS",
+    "CLEAN_START_MARGIN",
+    "DEV_GENERATED_SEEDS",
+    "START_RULES",
     "SUITES",
     "SUITE_DEFAULTS",
     "SUMMARY_COLUMNS",
@@ -76,11 +93,18 @@ __all__ = [
     "episode_specs",
     "folder_suite",
     "load_world",
+    "paired_spl",
     "run_benchmark",
     "slam_runs",
     "start_pose",
     "suite",
+    "world_family",
 ]
+
+#: How start poses are drawn (:func:`start_pose`).
+START_RULES = ("paper", "clean")
+#: [m] of geodesic distance a ``clean`` start keeps from the target's visibility region.
+CLEAN_START_MARGIN = 1.0
 
 #: Every method a benchmark can run: :data:`~semsearch.eval.episodes.METHODS` plus the
 #: ground-truth ``oracle`` (an upper bound for sanity).
@@ -98,19 +122,38 @@ SUMMARY_COLUMNS = (
     "planning_time",
     "planning_share",
     "wall_time",
+    "family",
+    "reachable",
+    "absent",
+    "success_reachable",
+    "spl_reachable",
+    "correct_failed",
+    "wrong_declarations",
+    "stuck_episodes",
+    "path_overlap",
+    *(f"n_{c}" for c in ("success", "correct_failed", "stuck", "timeout_exploring", "false_failed",
+                         "wrong_declaration", "absent_not_failed", "other")),
 )
 
 
 @dataclass(frozen=True, slots=True)
 class SuiteEntry:
-    """One world of a suite and the targets searched for in it."""
+    """One world of a suite and the targets searched for in it.
+
+    ``start_rule`` (:data:`START_RULES`): ``"paper"``, starts outside the target's
+    visibility region (the ``paper`` suite's episodes); ``"clean"``, starts at least
+    :data:`CLEAN_START_MARGIN` of geodesic distance outside it (module docstring).
+    """
 
     source: str
     targets: tuple[str, ...]
+    start_rule: str = "paper"
 
     def __post_init__(self) -> None:
         if not isinstance(self.source, str) or not self.source:
             raise TypeError(f"source must be a non-empty str, got {_short(self.source)}")
+        if self.start_rule not in START_RULES:
+            raise ValueError(f"start_rule must be one of {START_RULES}, got {self.start_rule!r}")
         targets = (self.targets,) if isinstance(self.targets, str) else tuple(self.targets)
         if not targets or not all(isinstance(t, str) and t for t in targets):
             raise ValueError(
@@ -129,10 +172,11 @@ class EpisodeSpec:
     start_index: int
     seed: int
     time_budget: float
+    start_rule: str = "paper"
 
     @property
     def key(self) -> str:
-        """A unique name of the episode within a sweep."""
+        """A unique name of the episode within a sweep (the start rule is the suite's)."""
         return f"{self.source}|{self.target}|{self.method}|{self.start_index}|{self.seed}"
 
 
@@ -162,6 +206,13 @@ def _load_world(source: str, ensure: tuple[str, ...]) -> Any:
         if k >= len(records):
             raise ValueError(f"source {source!r}: index {k} out of range, the file has {len(records)} plans")
         return load_r2v(records[k])
+    if source.startswith("procthor:"):
+        from semsearch.sim.houses import load_packaged_house
+
+        try:
+            return load_packaged_house(source.split(":", 1)[1])
+        except ValueError as exc:
+            raise ValueError(f"source {source!r}: {exc}") from None
     path = Path(source)
     if not path.is_file():
         raise ValueError(f"source {source!r}: no such file (or use 'procedural:SEED' / 'r2v:PATH:INDEX')")
@@ -189,9 +240,19 @@ def load_world(source: str, targets: Sequence[str] = ()) -> Any:
 _START_DRAWS = 200
 
 
-def start_pose(world: Any, source: str, k: int, target: str | None = None) -> np.ndarray:
+def start_pose(
+    world: Any, source: str, k: int, target: str | None = None, *, rule: str = "paper"
+) -> np.ndarray:
     """Start ``k`` of a world for ``target`` (module docstring: shared by all methods and
-    seeds; outside the target's true visibility region when some start is)."""
+    seeds; outside the target's true visibility region when some start is).
+
+    ``rule="clean"`` (the ``dev`` suite's): from the same draws, the first start whose
+    geodesic distance to the target's visibility region is at least
+    :data:`CLEAN_START_MARGIN` (or infinite: an absent search), else the farthest of
+    :data:`_START_DRAWS` draws.
+    """
+    if rule not in START_RULES:
+        raise ValueError(f"rule must be one of {START_RULES}, got {rule!r}")
     episodes = getattr(world, "episodes", ()) or ()
     if k < len(episodes):
         return np.asarray(episodes[k].start, dtype=np.float64)
@@ -200,6 +261,8 @@ def start_pose(world: Any, source: str, k: int, target: str | None = None) -> np
         key.insert(1, zlib.crc32(target.encode("utf-8")))
     rng = np.random.default_rng(key)
     first = np.asarray(world.sample_start(rng), dtype=np.float64)
+    if rule == "clean" and target is not None:
+        return _clean_start(world, target, first, rng)
     instances = world.objects_of_class(target) if target is not None else ()
     if not instances:
         return first
@@ -211,6 +274,62 @@ def start_pose(world: Any, source: str, k: int, target: str | None = None) -> np
             return pose
         pose = np.asarray(world.sample_start(rng), dtype=np.float64)
     return first
+
+
+# Distance fields of recent (world, target) pairs: id(world) -> (world, target, field); the
+# world is kept so that its id stays its own.
+_DISTANCES: dict[tuple[int, str], tuple[Any, np.ndarray]] = {}
+
+
+def _region_distance(world: Any, target: str) -> np.ndarray:
+    from semsearch.eval.triage import distance_to_region
+    from semsearch.sim import RobotConfig
+
+    key = (id(world), target)
+    hit = _DISTANCES.get(key)
+    if hit is not None and hit[0] is world:
+        return hit[1]
+    field_ = distance_to_region(world, target, RobotConfig().radius)
+    if len(_DISTANCES) >= 8:
+        _DISTANCES.pop(next(iter(_DISTANCES)))
+    _DISTANCES[key] = (world, field_)
+    return field_
+
+
+def _clean_start(world: Any, target: str, first: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    dist = _region_distance(world, target)
+    best, best_d = first, -math.inf
+    pose = first
+    for i in range(_START_DRAWS):
+        if i:
+            pose = np.asarray(world.sample_start(rng), dtype=np.float64)
+        rc = world.occupancy.world_to_cell(pose[None, :2])[0]
+        d = float(dist[rc[0], rc[1]])
+        if d >= CLEAN_START_MARGIN:
+            return pose
+        if d > best_d:
+            best, best_d = pose, d
+    return best
+
+
+def world_family(source: str) -> str:
+    """The world family of a source, for the per-family tables.
+
+    ``procedural:`` -> ``"generated"``; ``r2v:`` -> ``"r2v"``; ``procthor:NAME`` and files
+    whose stem starts ``zg_`` / ``mq_`` -> ``"procthor_zg"`` / ``"procthor_mq"`` (the two
+    generator runs of the shared houses; other packaged houses ``"procthor"``); files whose
+    stem starts ``ipa_`` -> ``"ipa"``; any other file -> ``"other"``.
+    """
+    _check_source(source)
+    if source.startswith("procedural:"):
+        return "generated"
+    if source.startswith("r2v:"):
+        return "r2v"
+    stem = source.split(":", 1)[1] if source.startswith("procthor:") else Path(source).stem
+    for prefix, fam in (("zg_", "procthor_zg"), ("mq_", "procthor_mq"), ("ipa_", "ipa")):
+        if stem.startswith(prefix):
+            return fam
+    return "procthor" if source.startswith("procthor:") else "other"
 
 
 # -- suites ---------------------------------------------------------------------------------------
@@ -241,6 +360,8 @@ def _paper(procthor: str | os.PathLike[str] | None) -> list[SuiteEntry]:
             p = folder / f"{name}.json"
             if p.is_file():
                 entries.append(SuiteEntry(str(p), ("Television", "Toilet")))
+    else:  # an installed package: the same houses, shipped with it
+        entries += [SuiteEntry(f"procthor:{n}", ("Television", "Toilet")) for n in PAPER_PROCTHOR_HOUSES]
     return entries
 
 
@@ -248,13 +369,65 @@ def _smoke(procthor: str | os.PathLike[str] | None) -> list[SuiteEntry]:
     return [SuiteEntry("procedural:0", ("Television",))]
 
 
+def _shared_data(procthor: Path | None) -> Path | None:
+    """The shared data folder (``SEMSEARCH_DATA``, the ProcTHOR folder's grandparent,
+    ``../shared/data`` or ``shared/data``), if a checkout has one."""
+    env = os.environ.get("SEMSEARCH_DATA")
+    candidates = [Path(env)] if env else []
+    if procthor is not None and len(procthor.resolve().parents) > 1:
+        candidates.append(procthor.resolve().parents[1])
+    candidates += [Path.cwd() / "../shared/data", Path.cwd() / "shared/data"]
+    for c in candidates:
+        if (c / "r2v").is_dir() or (c / "ipa_room_maps").is_dir():
+            return c.resolve()
+    return None
+
+
+#: Seeds of the generated houses of the ``dev`` suite (the ``paper`` suite has 0-4).
+DEV_GENERATED_SEEDS = tuple(range(100, 110))
+#: Targets per family of the ``dev`` suite.
+DEV_TARGETS = {
+    "procthor": ("Television", "Toilet"),
+    "r2v": ("Toilet",),
+    "generated": ("Television", "Towel"),
+}
+
+
+def _dev(procthor: str | os.PathLike[str] | None) -> list[SuiteEntry]:
+    """The ``dev`` suite (see :func:`suite`); every entry has clean starts."""
+    from semsearch.eval.devsuite import IPA_TARGETS, ipa_scenarios
+
+    entries: list[SuiteEntry] = []
+    folder = Path(procthor) if procthor is not None else _shared_procthor()
+    if folder is not None:
+        entries += [
+            SuiteEntry(str(p), DEV_TARGETS["procthor"], "clean") for p in sorted(folder.glob("*.json"))
+        ]
+    data = _shared_data(folder)
+    r2v = None if data is None else data / "r2v" / "r2v_floorplans.jsonl"
+    if r2v is not None and r2v.is_file():
+        with r2v.open(encoding="utf-8") as fh:
+            lines = [line for line in fh if line.strip()]
+        for k, line in enumerate(lines):
+            rec = json.loads(line)
+            kinds = {str(o.get("class", o.get("type", ""))) for o in rec.get("objects", [])}
+            targets = DEV_TARGETS["r2v"] + (("Bathtub",) if "bathtub" in kinds else ())
+            entries.append(SuiteEntry(f"r2v:{r2v}:{k}", targets, "clean"))
+    entries += [SuiteEntry(f"procedural:{s}", DEV_TARGETS["generated"], "clean") for s in DEV_GENERATED_SEEDS]
+    ipa = None if data is None else data / "ipa_room_maps"
+    if ipa is not None and ipa.is_dir():
+        entries += [SuiteEntry(str(p), IPA_TARGETS, "clean") for p in ipa_scenarios(ipa)]
+    return entries
+
+
 #: Suites shipped as code: name -> builder(procthor_folder or None) -> entries.
-SUITES: dict[str, Callable[[Any], list[SuiteEntry]]] = {"paper": _paper, "smoke": _smoke}
+SUITES: dict[str, Callable[[Any], list[SuiteEntry]]] = {"paper": _paper, "smoke": _smoke, "dev": _dev}
 
 #: Starts, seeds and time budget each shipped suite is meant to run with.
 SUITE_DEFAULTS: dict[str, dict[str, Any]] = {
     "paper": {"starts": 5, "seeds": 5, "time_budget": 1000.0},
     "smoke": {"starts": 1, "seeds": 1, "time_budget": 300.0},
+    "dev": {"starts": 2, "seeds": 1, "time_budget": 1000.0},
 }
 
 
@@ -264,7 +437,16 @@ def suite(name: str, procthor: str | os.PathLike[str] | None = None) -> list[Sui
     ``paper``: five procedurally generated houses (targets Television and Towel) and, when
     a folder of ProcTHOR houses is given (or ``SEMSEARCH_PROCTHOR`` names one, or
     ``../shared/data/procthor/houses`` exists), the five of :data:`PAPER_PROCTHOR_HOUSES`
-    (targets Television and Toilet). ``smoke``: one small generated house, Television.
+    (targets Television and Toilet), from that folder; without one, the same five houses
+    shipped with the package (sources ``procthor:NAME``). ``smoke``: one small generated house, Television.
+
+    ``dev`` (issue 14; clean starts, :data:`START_RULES`): every ProcTHOR house of the
+    folder (the 24 shared ones: both generator families; Television, Toilet), the R2V plans
+    of ``r2v/r2v_floorplans.jsonl`` in the shared data folder (Toilet, and Bathtub where
+    the plan has one), the generated houses :data:`DEV_GENERATED_SEEDS` (Television,
+    Towel) and the ipa buildings of ``ipa_room_maps`` built into the cache by
+    :func:`semsearch.eval.devsuite.ipa_scenarios` (Toilet, Fridge). Families whose data
+    is absent are left out.
     """
     if name not in SUITES:
         raise ValueError(f"suite must be one of {sorted(SUITES)}, got {name!r}")
@@ -273,7 +455,8 @@ def suite(name: str, procthor: str | os.PathLike[str] | None = None) -> list[Sui
 
 def folder_suite(folder: str | os.PathLike[str], targets: Sequence[str]) -> list[SuiteEntry]:
     """A suite over a folder of user worlds: ProcTHOR JSON and scenario files (``*.json``,
-    ``*.yaml``, ``*.yml``) and R2V ``*.jsonl`` files (one world per line), sorted by name."""
+    ``*.yaml``, ``*.yml``) and R2V ``*.jsonl`` files (one world per line), sorted by name.
+    Starts follow the ``clean`` rule (a scenario file's own episodes come first)."""
     root = Path(folder)
     if not root.is_dir():
         raise ValueError(f"folder {str(folder)!r} is not a directory")
@@ -281,11 +464,11 @@ def folder_suite(folder: str | os.PathLike[str], targets: Sequence[str]) -> list
     out: list[SuiteEntry] = []
     for p in sorted(root.iterdir()):
         if p.suffix in (".json", ".yaml", ".yml") and p.is_file():
-            out.append(SuiteEntry(str(p), tgts))
+            out.append(SuiteEntry(str(p), tgts, "clean"))
         elif p.suffix == ".jsonl" and p.is_file():
             with p.open(encoding="utf-8") as fh:
                 n = sum(1 for line in fh if line.strip())
-            out.extend(SuiteEntry(f"r2v:{p}:{k}", tgts) for k in range(n))
+            out.extend(SuiteEntry(f"r2v:{p}:{k}", tgts, "clean") for k in range(n))
     if not out:
         raise ValueError(f"folder {str(folder)!r} holds no world file (*.json, *.yaml, *.jsonl)")
     return out
@@ -330,7 +513,7 @@ def episode_specs(
     if not (isinstance(time_budget, (int, float)) and math.isfinite(time_budget) and time_budget > 0):
         raise ValueError(f"time_budget must be a finite number > 0 [s], got {time_budget!r}")
     return [
-        EpisodeSpec(e.source, t, m, k, s, float(time_budget))
+        EpisodeSpec(e.source, t, m, k, s, float(time_budget), e.start_rule)
         for e in ents
         for t in e.targets
         for k in range(n_starts)
@@ -349,26 +532,39 @@ def _prior(combine: str) -> Any:
 
 def run_spec(
     spec: EpisodeSpec, record_trace: bool = True, combine: str | None = None,
-    detector_alpha: float | None = None,
+    detector_alpha: float | None = None, *, on_step: Callable[..., None] | None = None,
 ) -> dict[str, Any]:
     """Run one episode of a sweep and return its row (JSON-friendly).
 
     ``combine`` chooses the shipped prior's network combination (``SemanticPrior``'s
     ``combine``); None: the agent's default prior. ``detector_alpha``: the simulated
     detector's ``true_class_alpha`` (the agent gets the matching model); None: the default.
+    ``on_step``: passed on to :func:`~semsearch.eval.episodes.run_episode` (e.g. a GIF
+    recorder; it cannot change the episode).
     """
     world = load_world(spec.source, (spec.target,))
-    start = start_pose(world, spec.source, spec.start_index, spec.target)
+    start = start_pose(world, spec.source, spec.start_index, spec.target, rule=spec.start_rule)
     prior = None if combine is None or spec.method in ("frontier", "oracle") else _prior(combine)
     res = run_episode(
         world, start, spec.target, spec.method, spec.seed, spec.time_budget, prior=prior,
         record_trace=record_trace,
         detector=None if detector_alpha is None else DetectorConfig(true_class_alpha=detector_alpha),
+        on_step=on_step,
     )
     row: dict[str, Any] = {"key": spec.key, **asdict(spec), "start": start.tolist(), **res.to_dict()}
     if not record_trace:
         row.pop("trace", None)
         row.pop("snapshots", None)
+    return _triage_fields(row)
+
+
+def _triage_fields(row: dict[str, Any]) -> dict[str, Any]:
+    """Add ``family``, ``category`` and ``failure`` (:mod:`semsearch.eval.triage`) to a row."""
+    from semsearch.eval.triage import category_of, classify_episode
+
+    row["family"] = world_family(row["source"])
+    row["category"] = category_of(row.get("shortest_path_length"))
+    row["failure"] = classify_episode(row)
     return row
 
 
@@ -399,7 +595,7 @@ def default_executor(workers: int | None = None) -> ProcessPoolExecutor:
 
 
 # -- results -------------------------------------------------------------------------------------------
-def _nanmean(values: Sequence[float]) -> float:
+def _nanmean(values: Sequence[float | None]) -> float:
     vals = [float(v) for v in values if v is not None and math.isfinite(float(v))]
     return float(np.mean(vals)) if vals else math.nan
 
@@ -412,61 +608,108 @@ class BenchmarkResults:
     config: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> list[dict[str, Any]]:
-        """One row per (target, method), columns :data:`SUMMARY_COLUMNS` (module docstring)."""
-        groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
-        for r in self.rows:
-            groups.setdefault((r["target"], r["method"]), []).append(r)
-        order = {m: i for i, m in enumerate(ALL_METHODS)}
-        out = []
-        keys = sorted(groups, key=lambda k: (k[0], order.get(k[1], 99)))
-        for target, method in keys:
-            rows = groups[(target, method)]
-            ok = [r for r in rows if r["success"]]
-            wall = sum(float(r["wall_time"]) for r in rows)
-            plan = sum(float(r["planning_time"]) for r in rows)
-            out.append(
-                {
-                    "target": target,
-                    "method": method,
-                    "episodes": len(rows),
-                    "success": float(np.mean([bool(r["success"]) for r in rows])),
-                    "path_length": _nanmean([r["path_length"] for r in ok]),
-                    "spl": float(np.mean([float(r["spl"]) for r in rows])),
-                    "time": _nanmean([r["sim_time"] for r in ok]),
-                    "planning_time": _nanmean([r["planning_time"] for r in ok]),
-                    "planning_share": plan / wall if wall > 0 else math.nan,
-                    "wall_time": wall,
-                }
-            )
-        return out
+        """One row per (target, method) over all worlds (``family`` "all"), columns
+        :data:`SUMMARY_COLUMNS` (module docstring; the triage columns as in
+        :meth:`family_summary`)."""
+        return _summarise(self.rows, lambda r: "all")
+
+    def family_summary(self) -> list[dict[str, Any]]:
+        """One row per (world family, target, method) (:func:`world_family`).
+
+        Beside the paper's columns: ``reachable`` / ``absent`` (counts of the two
+        categories, :mod:`semsearch.eval.triage`), ``success_reachable`` and
+        ``spl_reachable`` (means over reachable searches), ``correct_failed`` (share of
+        absent searches that ended FAILED without a declaration), ``wrong_declarations``
+        (share of all searches that declared something that was not a success),
+        ``stuck_episodes`` (share with a stuck interval), ``path_overlap`` (mean) and the
+        count of every episode class ``n_<class>``. NaN where a share has no episode or
+        the rows predate the field.
+        """
+        return _summarise(self.rows, _family_of)
 
     def to_csv(self) -> str:
-        """The summary as CSV (NaN written as empty)."""
+        """The summary rows (family "all") and then the per-family rows as CSV (NaN written
+        as empty)."""
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=list(SUMMARY_COLUMNS), lineterminator="\n")
         w.writeheader()
-        for r in self.summary():
+        for r in [*self.summary(), *self.family_summary()]:
             w.writerow({k: ("" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()})
         return buf.getvalue()
 
     def to_markdown(self) -> str:
         """The paper's "Comparison study" table: rows target x method; columns success, path
-        length, SPL, time, planning time (means as the module docstring says)."""
+        length, SPL, time, planning time (means as the module docstring says), then success
+        and SPL over reachable searches, correct FAILED over absent ones and wrong
+        declarations; followed by the same per world family, the failure breakdown and the
+        paired SPL comparisons of the full method (:func:`paired_spl`)."""
 
         def f(v: float, fmt: str) -> str:
             return "-" if isinstance(v, float) and math.isnan(v) else format(v, fmt)
 
         lines = [
             "| target | method | episodes | success | path length [m] | SPL | time [s] | planning time [s] "
-            "| planning share |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| planning share | success (reachable) | SPL (reachable) | correct FAILED (absent) "
+            "| wrong declarations |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in self.summary():
             lines.append(
                 f"| {r['target']} | {r['method']} | {r['episodes']} | {f(r['success'], '.0%')} "
                 f"| {f(r['path_length'], '.2f')} | {f(r['spl'], '.2f')} | {f(r['time'], '.0f')} "
-                f"| {f(r['planning_time'], '.1f')} | {f(r['planning_share'], '.0%')} |"
+                f"| {f(r['planning_time'], '.1f')} | {f(r['planning_share'], '.0%')} "
+                f"| {f(r['success_reachable'], '.0%')} | {f(r['spl_reachable'], '.2f')} "
+                f"| {f(r['correct_failed'], '.0%')} | {f(r['wrong_declarations'], '.1%')} |"
             )
+        fam = self.family_summary()
+        lines += [
+            "",
+            "Per world family (reachable: the target's visibility region can be reached from the start; "
+            "absent: it cannot, the right outcome is FAILED):",
+            "",
+            "| family | target | method | episodes | reachable | absent | success (reachable) "
+            "| SPL (reachable) | correct FAILED (absent) | wrong declarations | path overlap |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in fam:
+            lines.append(
+                f"| {r['family']} | {r['target']} | {r['method']} | {r['episodes']} | {r['reachable']} "
+                f"| {r['absent']} | {f(r['success_reachable'], '.0%')} | {f(r['spl_reachable'], '.2f')} "
+                f"| {f(r['correct_failed'], '.0%')} | {f(r['wrong_declarations'], '.1%')} "
+                f"| {f(r['path_overlap'], '.2f')} |"
+            )
+        lines += [
+            "",
+            "Failure breakdown (episodes per class, semsearch.eval.triage; stuck: moved < 0.2 m in 30 s "
+            "with a plan):",
+            "",
+            "| family | target | method | episodes | success | correct FAILED | stuck | time-out exploring "
+            "| false FAILED | wrong declaration | absent, not FAILED | other | with a stuck interval |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in fam:
+            st = r["stuck_episodes"]
+            lines.append(
+                f"| {r['family']} | {r['target']} | {r['method']} | {r['episodes']} | {r['n_success']} "
+                f"| {r['n_correct_failed']} | {r['n_stuck']} | {r['n_timeout_exploring']} "
+                f"| {r['n_false_failed']} | {r['n_wrong_declaration']} | {r['n_absent_not_failed']} "
+                f"| {r['n_other']} | {f(st, '.0%')} |"
+            )
+        paired = paired_spl(self.rows)
+        if paired:
+            lines += [
+                "",
+                "Paired SPL over reachable searches (same world, target, start and seed): full minus "
+                "the other method, Wilcoxon signed-rank p (two-sided):",
+                "",
+                "| family | other | pairs | mean SPL full | mean SPL other | difference | p |",
+                "|---|---|---|---|---|---|---|",
+            ]
+            for r in paired:
+                lines.append(
+                    f"| {r['family']} | {r['other']} | {r['pairs']} | {f(r['spl_full'], '.2f')} "
+                    f"| {f(r['spl_other'], '.2f')} | {f(r['difference'], '+.2f')} | {f(r['p'], '.3g')} |"
+                )
         return "\n".join(lines) + "\n"
 
     def write(self, out: str | os.PathLike[str]) -> None:
@@ -477,6 +720,117 @@ class BenchmarkResults:
             fh.write(self.to_markdown())
         with atomic_write(folder / "table.csv", "w") as fh:
             fh.write(self.to_csv())
+
+
+def _family_of(row: dict[str, Any]) -> str:
+    fam = row.get("family")
+    if isinstance(fam, str):
+        return fam
+    return world_family(row["source"]) if isinstance(row.get("source"), str) and row["source"] else "other"
+
+
+def _category(row: dict[str, Any]) -> str:
+    from semsearch.eval.triage import category_of
+
+    cat = row.get("category")
+    if cat in ("reachable", "absent"):
+        return str(cat)
+    if "shortest_path_length" in row:
+        return category_of(row["shortest_path_length"])
+    return "reachable"  # a hand-made row without l_i
+
+
+def _failure(row: dict[str, Any]) -> str:
+    from semsearch.eval.triage import classify_episode
+
+    cls = row.get("failure")
+    return str(cls) if isinstance(cls, str) else classify_episode(row)
+
+
+def _share(flags: Sequence[bool]) -> float:
+    return float(np.mean(flags)) if len(flags) else math.nan
+
+
+def _summarise(
+    rows: Sequence[dict[str, Any]], family: Callable[[dict[str, Any]], str]
+) -> list[dict[str, Any]]:
+    from semsearch.eval.triage import EPISODE_CLASSES
+
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((family(r), r["target"], r["method"]), []).append(r)
+    order = {m: i for i, m in enumerate(ALL_METHODS)}
+    out = []
+    for fam, target, method in sorted(groups, key=lambda k: (k[0], k[1], order.get(k[2], 99))):
+        rs = groups[(fam, target, method)]
+        ok = [r for r in rs if r["success"]]
+        reach = [r for r in rs if _category(r) == "reachable"]
+        absent = [r for r in rs if _category(r) == "absent"]
+        classes = [_failure(r) for r in rs]
+        wall = sum(float(r["wall_time"]) for r in rs)
+        plan = sum(float(r["planning_time"]) for r in rs)
+        with_stuck = [r for r in rs if r.get("stuck_intervals") is not None]
+        row = {
+            "target": target,
+            "method": method,
+            "episodes": len(rs),
+            "success": float(np.mean([bool(r["success"]) for r in rs])),
+            "path_length": _nanmean([r["path_length"] for r in ok]),
+            "spl": float(np.mean([float(r["spl"]) for r in rs])),
+            "time": _nanmean([r["sim_time"] for r in ok]),
+            "planning_time": _nanmean([r["planning_time"] for r in ok]),
+            "planning_share": plan / wall if wall > 0 else math.nan,
+            "wall_time": wall,
+            "family": fam,
+            "reachable": len(reach),
+            "absent": len(absent),
+            "success_reachable": _share([bool(r["success"]) for r in reach]),
+            "spl_reachable": _nanmean([r["spl"] for r in reach]),
+            "correct_failed": _share([_failure(r) == "correct_failed" for r in absent]),
+            "wrong_declarations": _share([c == "wrong_declaration" for c in classes]),
+            "stuck_episodes": _share([bool(r["stuck_intervals"]) for r in with_stuck]),
+            "path_overlap": _nanmean([r.get("path_overlap") for r in rs]),
+        }
+        for c in EPISODE_CLASSES:
+            row[f"n_{c}"] = sum(1 for x in classes if x == c)
+        out.append(row)
+    return out
+
+
+def paired_spl(rows: Sequence[dict[str, Any]], reference: str = "full") -> list[dict[str, Any]]:
+    """Paired comparisons of ``reference``'s SPL with every other method, per world family,
+    over reachable searches that both ran (same source, target, start and seed).
+
+    One dict per (family, other method): ``pairs``, ``spl_full`` and ``spl_other``
+    (means), ``difference`` (mean of reference minus other) and ``p``, the two-sided
+    Wilcoxon signed-rank test's p-value (``scipy.stats.wilcoxon``, zero differences
+    dropped; NaN with fewer than one non-zero difference). Empty without the reference.
+    """
+    from scipy.stats import wilcoxon
+
+    by: dict[tuple[str, str, str, int, int], dict[str, float]] = {}
+    for r in rows:
+        if _category(r) != "reachable" or "source" not in r:
+            continue
+        k = (_family_of(r), r["source"], r["target"], int(r["start_index"]), int(r["seed"]))
+        by.setdefault(k, {})[r["method"]] = float(r["spl"])
+    others = sorted({m for v in by.values() for m in v if m != reference},
+                    key=lambda m: ALL_METHODS.index(m) if m in ALL_METHODS else 99)
+    out = []
+    for fam in sorted({k[0] for k in by}):
+        for m in others:
+            pairs = [(v[reference], v[m]) for k, v in by.items() if k[0] == fam and reference in v and m in v]
+            if not pairs:
+                continue
+            a = np.array([p[0] for p in pairs])
+            b = np.array([p[1] for p in pairs])
+            d = a - b
+            p = math.nan
+            if np.count_nonzero(d) >= 1:
+                p = float(wilcoxon(a, b, zero_method="wilcox", alternative="two-sided").pvalue)
+            out.append({"family": fam, "other": m, "pairs": len(pairs), "spl_full": float(a.mean()),
+                        "spl_other": float(b.mean()), "difference": float(d.mean()), "p": p})
+    return out
 
 
 # Files whose content cannot change an episode.
@@ -529,7 +883,11 @@ def _config(
     from semsearch import __version__
 
     return {
-        "suite": [{"source": e.source, "targets": list(e.targets)} for e in entries],
+        "suite": [
+            {"source": e.source, "targets": list(e.targets)}
+            | ({} if e.start_rule == "paper" else {"start_rule": e.start_rule})
+            for e in entries
+        ],
         "methods": list(methods),
         "starts": starts,
         "seeds": list(range(seeds)),

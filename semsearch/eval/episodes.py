@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from semsearch._validation import check_positive
 from semsearch.agent import AgentConfig, FrontierBaseline, SearchAgent
-from semsearch.mapping import DirichletDetectorModel
+from semsearch.mapping import DirichletDetectorModel, FusedMap
 from semsearch.params import SearchParams
 from semsearch.sim import DetectorConfig, Simulator, World
 from semsearch.types import Command, Observation
@@ -52,9 +52,18 @@ class EpisodeResult:
     trace: dict[str, list[Any]] | None = None
     #: The tracer's snapshots (object Gaussians and room-type posteriors), or None.
     snapshots: list[dict[str, Any]] | None = None
+    #: Intervals ``[t0, t1]`` [s] in which the robot was stuck
+    #: (:func:`~semsearch.eval.triage.stuck_intervals`); None in rows from before they were.
+    stuck_intervals: list[list[float]] | None = None
+    #: Fraction of the driven path that re-drives earlier ground
+    #: (:func:`~semsearch.eval.triage.path_overlap`); None in rows from before it was.
+    path_overlap: float | None = None
+    #: The agent's final :class:`~semsearch.mapping.FusedMap` when run with
+    #: ``keep_map=True`` (the next mission's ``fused_map``), else None; not in ``to_dict``.
+    fused_map: FusedMap | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        out = {f: getattr(self, f) for f in self.__dataclass_fields__}
+        out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f != "fused_map"}
         if not math.isfinite(out["shortest_path_length"]):
             out["shortest_path_length"] = None  # JSON has no infinity: unreachable
         return out
@@ -107,6 +116,10 @@ def run_episode(
     detector: DetectorConfig | None = None,
     on_step: Callable[[Observation, Command, SearchAgent, dict[str, Any]], None] | None = None,
     record_trace: bool = False,
+    fused_map: FusedMap | None = None,
+    map_age: float = 0.0,
+    keep_map: bool = False,
+    pace: float | None = None,
 ) -> EpisodeResult:
     """Run one episode and return its result.
 
@@ -143,8 +156,35 @@ def run_episode(
     record_trace : bool
         Record the semantic SLAM metrics once per second of simulated time (against the
         world's true objects) into ``EpisodeResult.trace`` and ``.snapshots``.
+    pace : float, optional
+        None (default): lock-step, ``AgentConfig.synchronous=True`` whatever ``config``
+        says, so the same seed gives the same episode. A number: the simulator runs at
+        ``pace`` x real time (waiting for the wall clock) and the agent plans in the
+        background (``synchronous=False``), as on a robot; outcomes then depend on the
+        machine's speed.
+    fused_map : FusedMap, optional
+        A map saved by an earlier mission in this world (``keep_map=True``'s
+        ``EpisodeResult.fused_map``, or :meth:`FusedMap.load`): the agent starts from its
+        objects, rooms and grid, and the simulator's SLAM localizes in its grid
+        (``Simulator(known_map=...)``). The world may have changed since
+        (:meth:`World.with_objects_moved`).
+    map_age : float
+        Time from the map's ``stamp`` to the start of this mission [s], >= 0 (default 0).
+        The simulator's clock starts at 0 in every episode, so the agent is given the map
+        with every time shifted by ``-(stamp + map_age)``: a remembered object last seen at
+        the end of the earlier mission was seen ``map_age`` seconds before this one began,
+        which sets its existence prior (:mod:`semsearch.mapping.mobility`).
+    keep_map : bool
+        Return the agent's final fused map as ``EpisodeResult.fused_map``.
     """
     check_positive("time_budget", time_budget, "s")
+    if fused_map is not None and not isinstance(fused_map, FusedMap):
+        raise TypeError(f"fused_map must be a FusedMap or None, got {type(fused_map).__name__}")
+    if isinstance(map_age, bool) or not isinstance(map_age, (int, float)) or not (
+        math.isfinite(map_age) and map_age >= 0.0
+    ):
+        raise ValueError(f"map_age must be a finite time >= 0 [s], got {map_age!r}")
+    agent_map = None if fused_map is None else _rebased(fused_map, float(fused_map.stamp) + float(map_age))
     if method not in (*METHODS, "oracle"):
         raise ValueError(f"method must be one of {(*METHODS, 'oracle')}, got {method!r}")
     names = tuple(sorted({o.cls for o in world.objects} | {target})) if classes is None else tuple(classes)
@@ -163,12 +203,16 @@ def run_episode(
             if detector.miss_probability < 1.0:  # the agent knows its detector's recall
                 recall = 1.0 - detector.miss_probability
                 config = replace(config or AgentConfig(), detection_probability=recall)
+        if pace is not None and not (isinstance(pace, (int, float)) and math.isfinite(pace) and pace > 0):
+            raise ValueError(f"pace must be None or a finite number > 0 [x real time], got {pace!r}")
+        config = replace(config or AgentConfig(), synchronous=pace is None)
         agent = make_agent(
             method, target, names, prior=prior, params=params, config=config, rng=seed,
-            detector_model=model,
+            detector_model=model, fused_map=agent_map,
         )
     sim = Simulator(
-        world, start, rng=seed, target=target, classes=names, time_budget=time_budget, detector=detector
+        world, start, rng=seed, target=target, classes=names, time_budget=time_budget, detector=detector,
+        known_map=None if fused_map is None else fused_map.grid,
     )
     tracer = None
     if record_trace:
@@ -177,9 +221,15 @@ def run_episode(
         tracer = SlamTracer(world)
     t0 = time.perf_counter()
     obs = sim.reset(seed=seed)
+    track: list[tuple[float, float, float, bool]] = [(0.0, *sim.robot.pose[:2], False)]  # triage
     while True:
+        if pace is not None:
+            ahead = obs.time / pace - (time.perf_counter() - t0)
+            if ahead > 0.0:
+                time.sleep(ahead)
         cmd = agent.step(obs)
         nxt, info = sim.step(cmd)
+        track.append((info["time"], *info["true_pose"][:2], len(cmd.path) > 0))
         if tracer is not None:
             tracer(obs, cmd, agent, info)
         if on_step is not None:
@@ -188,6 +238,8 @@ def run_episode(
         if info["terminated"] or info["truncated"]:
             break
     wall = time.perf_counter() - t0
+    if hasattr(agent, "close"):
+        agent.close()
     res = sim.result()
     declared = None
     if res.declared is not None:
@@ -220,4 +272,30 @@ def run_episode(
         declared=declared,
         trace=None if tracer is None else tracer.trace,
         snapshots=None if tracer is None else tracer.snapshots,
+        **_triage(track),
+        fused_map=fused if keep_map else None,
     )
+
+
+def _rebased(fused: FusedMap, shift: float) -> FusedMap:
+    """``fused`` with every time (the stamp, the objects' ``last_seen``) minus ``shift`` [s]."""
+    objs = tuple(replace(o, last_seen=o.last_seen - shift) for o in fused.objects)
+    return FusedMap(grid=fused.grid, classes=fused.classes, objects=objs, rooms=fused.rooms,
+                    stamp=fused.stamp - shift)
+
+
+def _triage(track: list[tuple[float, float, float, bool]]) -> dict[str, Any]:
+    """Stuck intervals and path overlap of a track of (time [s], x [m], y [m], has plan)."""
+    from semsearch.eval.triage import path_overlap, stuck_intervals
+
+    arr = np.array([row[:3] for row in track], dtype=np.float64)
+    plan = np.array([row[3] for row in track], dtype=bool)
+    # Sample i's flag is that of the command that drove the robot to it; the start sample
+    # takes the first command's.
+    if plan.size > 1:
+        plan[0] = plan[1]
+    stuck = stuck_intervals(arr[:, 0], arr[:, 1:], plan)
+    return {
+        "stuck_intervals": [[a, b] for a, b in stuck],
+        "path_overlap": path_overlap(arr[:, 1:]),
+    }

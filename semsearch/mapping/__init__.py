@@ -5,8 +5,10 @@ from __future__ import annotations
 from semsearch.mapping.detector import CONFIDENCE_FLOOR, DirichletDetectorModel, normalise_confidences
 from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, detect_frontiers_canny, frontier_mask
 from semsearch.mapping.fused import FusedMap
-from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, merge_grids
 from semsearch.mapping.io import load_image_map, load_map, save_map
+from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
+from semsearch.mapping.mobility import DEFAULT_MOBILITY_RATES, MobilityModel, existence_prior
 from semsearch.mapping.objects import (
     DEFAULT_GATE_PROBABILITY,
     DEFAULT_NEW_OBJECT_GATE_PROBABILITY,
@@ -33,6 +35,7 @@ from semsearch.mapping.visibility import default_n_rays, visibility_region
 __all__ = [
     "CONFIDENCE_FLOOR",
     "DEFAULT_GATE_PROBABILITY",
+    "DEFAULT_MOBILITY_RATES",
     "DEFAULT_NEW_OBJECT_GATE_PROBABILITY",
     "FREE",
     "MIN_RANGE",
@@ -43,6 +46,8 @@ __all__ = [
     "FrontierEdge",
     "FusedMap",
     "MapObject",
+    "MissionCoverage",
+    "MobilityModel",
     "ObjectMap",
     "ObjectMapUpdate",
     "OccupancyGrid",
@@ -52,6 +57,7 @@ __all__ = [
     "default_n_rays",
     "detect_frontiers",
     "detect_frontiers_canny",
+    "existence_prior",
     "frontier_mask",
     "gt_labels_from_image",
     "init_object_position",
@@ -60,7 +66,9 @@ __all__ = [
     "lines_of_sight",
     "load_image_map",
     "load_map",
+    "merge_grids",
     "normalise_confidences",
+    "remembered_visibility_region",
     "room_at",
     "room_segmentation_scores",
     "save_map",

@@ -13,13 +13,18 @@ zeros and scores that need not sum to one).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import digamma, gammaln, polygamma
 
+from semsearch._lazy import lazy_module
 from semsearch._validation import _short, as_float_array, check_finite_scalar, readonly
+
+if TYPE_CHECKING:
+    from scipy import special
+else:
+    special = lazy_module("scipy.special")
 
 __all__ = ["CONFIDENCE_FLOOR", "DirichletDetectorModel", "normalise_confidences"]
 
@@ -67,6 +72,11 @@ def normalise_confidences(
         )
     if np.any(arr < 0.0):
         raise ValueError(f"confidences must be >= 0, got {_short(arr.tolist())}")
+    return _normalise(arr)
+
+
+def _normalise(arr: NDArray[np.float64]) -> NDArray[np.float64]:
+    """normalise_confidences without its checks: ``arr`` is finite float64, >= 0, (C,) or (N, C)."""
     total = arr.sum(axis=-1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         scaled = np.where(total > 0.0, arr / total, 1.0 / arr.shape[-1])
@@ -76,22 +86,22 @@ def normalise_confidences(
 
 def _dirichlet_loglik(alphas: NDArray[np.float64], L: NDArray[np.float64]) -> NDArray[np.float64]:
     """log Dir(L; alphas[c]) for every row c; L (..., C) normalised, returns (..., C)."""
-    log_norm = gammaln(alphas.sum(axis=1)) - gammaln(alphas).sum(axis=1)
+    log_norm = special.gammaln(alphas.sum(axis=1)) - special.gammaln(alphas).sum(axis=1)
     out: NDArray[np.float64] = log_norm + np.log(L) @ (alphas - 1.0).T
     return out
 
 
 def _inverse_digamma(y: NDArray[np.float64], n_newton: int = 6) -> NDArray[np.float64]:
     """x with digamma(x) = y (Minka 2000, Appendix C: an initial guess and Newton steps)."""
-    x = np.where(y >= -2.22, np.exp(y) + 0.5, -1.0 / (y - digamma(1.0)))
+    x = np.where(y >= -2.22, np.exp(y) + 0.5, -1.0 / (y - special.digamma(1.0)))
     for _ in range(n_newton):
-        x = x - (digamma(x) - y) / polygamma(1, x)
+        x = x - (special.digamma(x) - y) / special.polygamma(1, x)
     return np.asarray(x, dtype=np.float64)
 
 
 def _dirichlet_mean_loglik(alpha: NDArray[np.float64], logp_mean: NDArray[np.float64]) -> float:
     """Mean log-likelihood of Dir(alpha) given the mean log-proportions."""
-    return float(gammaln(alpha.sum()) - gammaln(alpha).sum() + (alpha - 1.0) @ logp_mean)
+    return float(special.gammaln(alpha.sum()) - special.gammaln(alpha).sum() + (alpha - 1.0) @ logp_mean)
 
 
 def _fit_dirichlet(
@@ -108,13 +118,13 @@ def _fit_dirichlet(
     f = _dirichlet_mean_loglik(alpha, logp_mean)
     for _ in range(max_iter):
         total = alpha.sum()
-        grad = digamma(total) - digamma(alpha) + logp_mean
-        q = -polygamma(1, alpha)
-        b = np.sum(grad / q) / (1.0 / polygamma(1, total) + np.sum(1.0 / q))
+        grad = special.digamma(total) - special.digamma(alpha) + logp_mean
+        q = -special.polygamma(1, alpha)
+        b = np.sum(grad / q) / (1.0 / special.polygamma(1, total) + np.sum(1.0 / q))
         new = alpha - (grad - b) / q
         f_new = _dirichlet_mean_loglik(new, logp_mean) if np.all(new > 0.0) else -np.inf
         if not f_new >= f:
-            new = _inverse_digamma(digamma(total) + logp_mean)
+            new = _inverse_digamma(special.digamma(total) + logp_mean)
             f_new = _dirichlet_mean_loglik(new, logp_mean)
         if np.max(np.abs(new - alpha) / alpha) < tol:
             return new, True
@@ -258,8 +268,21 @@ class DirichletDetectorModel:
         p = as_float_array("prior", prior, (self.n_classes,))
         if np.any(p < 0.0) or p.sum() <= 0.0:
             raise ValueError(f"prior must be >= 0 with a positive sum, got {_short(p.tolist())}")
+        return self._posterior(p, self.log_likelihood(confidences))
+
+    def _update_unchecked(
+        self, p: NDArray[np.float64], confidences: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """:meth:`update` without its checks, for callers that validated at their boundary
+        (the object map: a belief it made, a :class:`~semsearch.types.Detection`'s confidences).
+
+        ``p``: (C,) float64 >= 0 with a positive sum; ``confidences``: (C,) float64, finite, >= 0.
+        """
+        return self._posterior(p, _dirichlet_loglik(np.asarray(self.alphas), _normalise(confidences)))
+
+    def _posterior(self, p: NDArray[np.float64], loglik: NDArray[np.float64]) -> NDArray[np.float64]:
         with np.errstate(divide="ignore"):
-            log_post = np.log(p / p.sum()) + self.log_likelihood(confidences)
+            log_post = np.log(p / p.sum()) + loglik
         # logsumexp by hand: scipy's costs tens of microseconds on a 50-vector, and this
         # runs once per detection.
         post: NDArray[np.float64] = np.exp(log_post - np.max(log_post))

@@ -19,16 +19,24 @@ Two detectors conform to :class:`semsearch.protocols.FrontierDetector`:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage as ndi
-from skimage import feature, measure
 
+from semsearch._arrays import support_box
+from semsearch._lazy import lazy_module
 from semsearch._validation import _short, as_float_array, check_finite_scalar, readonly
 from semsearch.mapping.grid import FREE, UNKNOWN, OccupancyGrid
 from semsearch.mapping.rooms import room_at
+
+if TYPE_CHECKING:
+    from scipy import ndimage as ndi
+    from skimage import feature, measure
+else:
+    ndi = lazy_module("scipy.ndimage")
+    feature = lazy_module("skimage.feature")
+    measure = lazy_module("skimage.measure")
 
 __all__ = ["FrontierEdge", "detect_frontiers", "detect_frontiers_canny", "frontier_mask"]
 
@@ -153,17 +161,31 @@ def frontier_mask(grid: OccupancyGrid) -> NDArray[np.bool_]:
            [0, 0, 1, 1]])
     """
     g = _check_grid(grid)
-    data = np.asarray(g.data)
-    near_unknown = ndi.binary_dilation(data == UNKNOWN, structure=_EIGHT, border_value=0)
-    return near_unknown & (data == FREE)
+    return _frontier_mask(np.asarray(g.data))
+
+
+def _frontier_mask(data: NDArray[np.int8]) -> NDArray[np.bool_]:
+    # Frontier cells are free cells, and their 8-neighbours lie in the free cells' bounding
+    # box grown by one: the same mask as over the whole grid, at the cost of the known part.
+    free = data == FREE
+    out = np.zeros(data.shape, bool)
+    box = support_box(free, 1)
+    near_unknown = ndi.binary_dilation(data[box] == UNKNOWN, structure=_EIGHT, border_value=0)
+    out[box] = near_unknown & free[box]
+    return out
 
 
 def _edges_from_mask(
     grid: OccupancyGrid, mask: NDArray[np.bool_], rooms: NDArray[np.int32] | None, min_size: int
 ) -> list[FrontierEdge]:
-    """8-connected components of ``mask`` with at least ``min_size`` cells, as edges."""
-    labels = measure.label(mask, connectivity=2, background=0)
-    n = int(labels.max())
+    """8-connected components of ``mask`` with at least ``min_size`` cells, as edges.
+
+    Labelled inside the mask's bounding box: the same components, numbered in the same
+    (raster) order as over the whole grid."""
+    box = support_box(mask, 0)
+    r0, c0 = box[0].start, box[1].start
+    labels = measure.label(mask[box], connectivity=2, background=0)
+    n = int(labels.max()) if labels.size else 0
     if n == 0:
         return []
     flat = labels.ravel()
@@ -178,8 +200,9 @@ def _edges_from_mask(
     idx = idx[order]
     bounds = np.cumsum(counts[keep])
     w = grid.width
+    wb = labels.shape[1]
     parts = np.split(idx, bounds[:-1])
-    cells_list = [np.column_stack((p // w, p % w)).astype(np.intp) for p in parts]
+    cells_list = [np.column_stack((p // wb + r0, p % wb + c0)).astype(np.intp) for p in parts]
     centroids = np.array([c.mean(axis=0) for c in cells_list])
     if rooms is not None and rooms.any():
         h = grid.height
@@ -229,7 +252,8 @@ def detect_frontiers(
     Notes
     -----
     Qian, Fu, Xiao, Section "Frontier Detection and Exploration" (module docstring).
-    Cost: one 3x3 binary dilation and one labelling pass, O(H W).
+    Cost: one 3x3 binary dilation and one labelling pass inside the free cells' bounding
+    box: the known part of the map, not the whole grid.
 
     Examples
     --------
@@ -246,7 +270,7 @@ def detect_frontiers(
     g = _check_grid(grid)
     labels = _check_rooms(rooms, g.shape)
     m = _check_min_size(min_size)
-    return _edges_from_mask(g, frontier_mask(g), labels, m)
+    return _edges_from_mask(g, _frontier_mask(np.asarray(g.data)), labels, m)
 
 
 def detect_frontiers_canny(

@@ -24,8 +24,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from semsearch._io import read_npz_json, write_npz_json
-from semsearch._validation import check_finite_scalar, readonly
+from semsearch._io import in_file, read_npz_json, write_npz_json
+from semsearch._validation import (
+    check_finite_number,
+    check_finite_scalar,
+    check_json_list,
+    readonly,
+)
 from semsearch.mapping.grid import OccupancyGrid
 from semsearch.mapping.objects import MapObject
 
@@ -47,6 +52,22 @@ def _check_rooms(rooms: Any, shape: tuple[int, int]) -> NDArray[np.int32]:
     if rooms.size and int(rooms.max()) > np.iinfo(np.int32).max:
         raise ValueError(f"rooms labels must fit int32, got maximum {int(rooms.max())}")
     return rooms if rooms.dtype == np.int32 else rooms.astype(np.int32)
+
+
+def _with_rooms(
+    grid: OccupancyGrid, objs: tuple[MapObject, ...], rooms: NDArray[np.int32]
+) -> tuple[MapObject, ...]:
+    """``objs`` with the room of their mean's cell (the nearest room cell's when that has
+    none); 0 for all when there are no rooms."""
+    if objs and rooms.any():
+        from semsearch.mapping.rooms import room_at
+
+        rc = grid.world_to_cell(np.array([o.mean for o in objs]))
+        h, w = grid.shape
+        rc = np.column_stack((np.clip(rc[:, 0], 0, h - 1), np.clip(rc[:, 1], 0, w - 1)))
+        ids = room_at(rooms, rc)
+        return tuple(o.with_room(int(r)) for o, r in zip(objs, ids))
+    return tuple(o.with_room(0) for o in objs)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -141,21 +162,30 @@ class FusedMap:
         An object whose cell has no room (a wall, unknown space, or off the grid) gets
         the room of the nearest room cell; every object gets 0 when there are no rooms.
         """
-        objs = tuple(objects)
         if rooms is None:
             rooms = np.zeros(grid.shape, np.int32)
         rooms = _check_rooms(rooms, grid.shape)
-        if objs and rooms.any():
-            from semsearch.mapping.rooms import room_at
-
-            rc = grid.world_to_cell(np.array([o.mean for o in objs]))
-            h, w = grid.shape
-            rc = np.column_stack((np.clip(rc[:, 0], 0, h - 1), np.clip(rc[:, 1], 0, w - 1)))
-            ids = room_at(rooms, rc)
-            objs = tuple(o.with_room(int(r)) for o, r in zip(objs, ids))
-        elif objs:
-            objs = tuple(o.with_room(0) for o in objs)
+        objs = _with_rooms(grid, tuple(objects), rooms)
         return cls(grid=grid, classes=tuple(classes), objects=objs, rooms=rooms, stamp=stamp)
+
+    @classmethod
+    def _fuse_trusted(
+        cls, grid: OccupancyGrid, objects: tuple[MapObject, ...], rooms: NDArray[np.int32],
+        classes: tuple[str, ...], stamp: float,
+    ) -> FusedMap:
+        """:meth:`fuse` without validation, for the agent's every frame: the grid comes
+        from a checked :class:`~semsearch.types.Observation`, the objects from its
+        :class:`~semsearch.mapping.ObjectMap` (unique ids, ``len(classes)`` probabilities),
+        the rooms from :func:`~semsearch.mapping.track_rooms` (int32 >= 0 of the grid's
+        shape), and the classes were checked when the agent was built. The checks of a
+        public construction cost whole-map passes per frame on a building-size map."""
+        self = object.__new__(cls)
+        object.__setattr__(self, "grid", grid)
+        object.__setattr__(self, "classes", classes)
+        object.__setattr__(self, "objects", _with_rooms(grid, objects, rooms))
+        object.__setattr__(self, "rooms", readonly(rooms))
+        object.__setattr__(self, "stamp", float(stamp))
+        return self
 
     # -- queries ---------------------------------------------------------------------------
     @property
@@ -202,33 +232,70 @@ class FusedMap:
         write_npz_json(path, {"grid": self.grid.data, "rooms": self.rooms}, meta)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> FusedMap:
+    def load(cls, path: str | os.PathLike[str], *, max_cells: int | None = None) -> FusedMap:
         """Read a map written by :meth:`save` (never unpickles).
+
+        Parameters
+        ----------
+        path : path
+            The ``.npz`` file.
+        max_cells : int, optional
+            Largest grid [cells] read, checked from the array headers before anything
+            is allocated; default :data:`semsearch.mapping.io.MAX_GRID_CELLS`.
 
         Raises
         ------
-        ValueError
-            If the file is missing, not such an archive, of another format or version,
-            or holds inconsistent fields.
+        MissingFileError
+            If the file does not exist (a ``FileNotFoundError``; also a ``ValueError``).
+        ValueError, TypeError
+            If it is not such an archive (truncated, corrupt, pickled), of another
+            format or version, too large, or holds inconsistent fields; the message
+            names the file and the field.
+        OSError
+            When reading fails.
         """
+        from semsearch.mapping import io as map_io
+
+        limit = map_io._resolve_limit("max_cells", max_cells, map_io.MAX_GRID_CELLS)
+        where = repr(str(path))
         arrays, meta = read_npz_json(
             path,
             arrays=("grid", "rooms"),
             format_name=FORMAT_NAME,
             version=FORMAT_VERSION,
             meta_keys=("resolution", "origin", "classes", "stamp", "objects"),
+            check_array=lambda name, shape, dtype: _check_grid_header(name, shape, dtype, limit),
         )
-        origin = meta["origin"]
-        if not isinstance(origin, list) or len(origin) != 3:
-            raise ValueError(f"{str(path)!r} meta record has origin {origin!r}, expected [x, y, yaw]")
-        grid = OccupancyGrid(
-            data=arrays["grid"], resolution=meta["resolution"], origin=(origin[0], origin[1], origin[2])
-        )
-        objects = tuple(MapObject.from_dict(d) for d in meta["objects"])
-        return cls(
-            grid=grid,
-            classes=tuple(meta["classes"]),
-            objects=objects,
-            rooms=arrays["rooms"],
-            stamp=meta["stamp"],
+        with in_file(where):
+            origin = meta["origin"]
+            if not isinstance(origin, list) or len(origin) != 3:
+                raise ValueError(f"meta field 'origin' must be [x, y, yaw], got {origin!r}"[:300])
+            ox, oy, oyaw = (check_finite_number(f"meta field origin[{i}]", v) for i, v in enumerate(origin))
+            res = check_finite_number("meta field 'resolution'", meta["resolution"])
+            classes = check_json_list("meta field 'classes'", meta["classes"])
+            stamp = check_finite_number("meta field 'stamp'", meta["stamp"])
+            grid = OccupancyGrid(data=arrays["grid"], resolution=res, origin=(ox, oy, oyaw))
+            objects = []
+            for i, d in enumerate(check_json_list("meta field 'objects'", meta["objects"])):
+                with in_file(f"meta field objects[{i}]"):
+                    objects.append(MapObject.from_dict(d))
+            return cls(
+                grid=grid,
+                classes=tuple(classes),
+                objects=tuple(objects),
+                rooms=arrays["rooms"],
+                stamp=stamp,
+            )
+
+
+def _check_grid_header(name: str, shape: tuple[int, ...], dtype: np.dtype[Any], max_cells: int) -> None:
+    """Refuse an array of a FusedMap file from its header: not 2-D, or over ``max_cells``."""
+    if len(shape) != 2:
+        raise ValueError(f"array {name!r} must be 2-D (H, W), got shape {shape}")
+    cells = shape[0] * shape[1]
+    if cells > max_cells:
+        raise ValueError(
+            f"array {name!r} has shape {shape} = {cells:.3g} cells, more than "
+            f"max_cells={max_cells}; pass max_cells= to load it "
+            "(default semsearch.mapping.io.MAX_GRID_CELLS)"
         )

@@ -15,6 +15,7 @@ Conventions (METHOD.md section 1, STYLE.md section 3):
 
 from __future__ import annotations
 
+import array
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -30,6 +31,7 @@ __all__ = [
     "OCCUPIED",
     "UNKNOWN",
     "OccupancyGrid",
+    "merge_grids",
     "quaternion_to_yaw",
     "ros_values_to_trinary",
     "yaw_to_quaternion",
@@ -281,7 +283,8 @@ class OccupancyGrid:
         ``info.width``, ``info.height``, ``info.origin.position.{x, y, z}``,
         ``info.origin.orientation.{x, y, z, w}`` and ``data`` ((H*W,) int8: -1, 0, 100).
         When ``msg`` is given (for example an rclpy ``OccupancyGrid()``), its fields are
-        filled in place instead (``data`` as a list of ints) and ``msg`` is returned;
+        filled in place instead and ``msg`` is returned; ``data`` keeps the array type the
+        message holds (``array.array`` for rclpy, a numpy array for rosbags, else a list);
         ``header`` and ``info.map_load_time`` are left to the caller.
         """
         values = np.where(self.data == OCCUPIED, 100, self.data).astype(np.int8).reshape(-1)
@@ -306,8 +309,19 @@ class OccupancyGrid:
         msg.info.origin.orientation.y = qy
         msg.info.origin.orientation.z = qz
         msg.info.origin.orientation.w = qw
-        msg.data = values.tolist()
+        msg.data = _sequence_like(getattr(msg, "data", None), values)
         return msg
+
+
+def _sequence_like(proto: Any, values: NDArray[Any]) -> Any:
+    """``values`` in the array type of ``proto``: numpy array, ``array.array`` or list."""
+    if isinstance(proto, np.ndarray):
+        return np.ascontiguousarray(values, dtype=proto.dtype)
+    if isinstance(proto, array.array):
+        out = array.array(proto.typecode)
+        out.frombytes(np.ascontiguousarray(values, dtype=np.dtype(proto.typecode)).tobytes())
+        return out
+    return values.tolist()
 
 
 def ros_values_to_trinary(
@@ -325,3 +339,133 @@ def ros_values_to_trinary(
     out[known & (p > occupied_thresh)] = OCCUPIED
     out[known & (p < free_thresh)] = FREE
     return out
+
+
+#: Largest misalignment of two grids' cell lattices [cells] that :func:`merge_grids` treats
+#: as aligned (copying cells; otherwise it samples the saved grid at the live cell centres).
+_ALIGN_TOL = 1e-6
+
+
+def merge_grids(saved: OccupancyGrid, live: OccupancyGrid, *, extent: str = "union") -> OccupancyGrid:
+    """A saved map and a live SLAM map of the same world frame, merged: live cells win.
+
+    Every cell the live grid knows (free or occupied) keeps its live value; a cell the
+    live grid does not know (unknown, or outside the live grid) takes the saved grid's
+    value there. This is how a robot that relocalizes in a saved map plans through space
+    it mapped on an earlier mission but has not seen again on this one, while what its
+    sensors see now (a door closed since, a chair moved) overrides the memory.
+
+    Parameters
+    ----------
+    saved : OccupancyGrid
+        The map of an earlier mission, in the same world frame as ``live`` (any origin,
+        extent, resolution and yaw).
+    live : OccupancyGrid
+        This mission's SLAM map.
+    extent : {"union", "live"}
+        ``"union"`` (default): the result covers both grids, on the live grid's cell
+        lattice (its resolution and yaw, its origin moved by whole cells); ``"live"``: the
+        result has exactly the live grid's geometry (saved cells outside it are dropped).
+
+    Returns
+    -------
+    OccupancyGrid
+        The merged map on the live grid's lattice. When both grids share the resolution
+        and yaw and their origins differ by whole cells (a saved map reloaded by the same
+        SLAM), cells are copied; otherwise each result cell takes the saved value at its
+        centre (nearest-cell resampling; separable, by rows and columns, when the yaws are
+        equal).
+
+    Raises
+    ------
+    TypeError
+        If ``saved`` or ``live`` is not an OccupancyGrid.
+    ValueError
+        If ``extent`` is not ``"union"`` or ``"live"``, or the union would exceed 4e8 cells.
+
+    Notes
+    -----
+    Cost: one pass over the result's cells (about 2 ms for 1000 x 1000 aligned cells,
+    ``benchmarks/bench_lifelong.py``). The result is a new grid; neither input changes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> saved = OccupancyGrid(data=np.array([[0, 1, 0]], np.int8), resolution=1.0)
+    >>> live = OccupancyGrid(data=np.array([[-1, 0]], np.int8), resolution=1.0, origin=(1.0, 0.0, 0.0))
+    >>> m = merge_grids(saved, live)
+    >>> m.data.tolist(), m.origin
+    ([[0, 1, 0]], (0.0, 0.0, 0.0))
+    >>> merge_grids(saved, live, extent="live").data.tolist()
+    [[1, 0]]
+    """
+    if not isinstance(saved, OccupancyGrid):
+        raise TypeError(f"saved must be an OccupancyGrid, got {type(saved).__name__}")
+    if not isinstance(live, OccupancyGrid):
+        raise TypeError(f"live must be an OccupancyGrid, got {type(live).__name__}")
+    if extent not in ("union", "live"):
+        raise ValueError(f"extent must be 'union' or 'live', got {extent!r}")
+    res = live.resolution
+    hl, wl = live.shape
+    hs, ws = saved.shape
+    # The saved grid's corners in the live grid frame [cells].
+    su, sv = saved.resolution * ws, saved.resolution * hs
+    corners = np.array([[0.0, 0.0], [su, 0.0], [su, sv], [0.0, sv]])
+    sy = saved.origin[2]
+    c, s = math.cos(sy), math.sin(sy)
+    world = np.column_stack((saved.origin[0] + c * corners[:, 0] - s * corners[:, 1],
+                             saved.origin[1] + s * corners[:, 0] + c * corners[:, 1]))
+    uv = live._to_grid_frame(world) / res
+    aligned = (
+        math.isclose(saved.resolution, res, rel_tol=1e-9)
+        and saved.origin[2] == live.origin[2]
+        and bool(np.all(np.abs(uv[0] - np.round(uv[0])) <= _ALIGN_TOL))
+    )
+    if extent == "live":
+        r0, c0, r1, c1 = 0, 0, hl, wl
+    else:
+        lo = np.floor(uv.min(axis=0) + _ALIGN_TOL)
+        hi = np.ceil(uv.max(axis=0) - _ALIGN_TOL)
+        c0, r0 = min(0, int(lo[0])), min(0, int(lo[1]))
+        c1, r1 = max(wl, int(hi[0])), max(hl, int(hi[1]))
+        if (r1 - r0) * (c1 - c0) > 400_000_000:
+            raise ValueError(
+                f"the union of saved {saved.shape} and live {live.shape} grids would have "
+                f"{r1 - r0}x{c1 - c0} cells; expected at most 4e8 (are they in the same frame?)"
+            )
+    out = np.full((r1 - r0, c1 - c0), UNKNOWN, dtype=np.int8)
+    out[-r0 : -r0 + hl, -c0 : -c0 + wl] = live.data
+    if aligned:
+        dc, dr = int(np.rint(uv[0, 0])), int(np.rint(uv[0, 1]))  # saved cell (0, 0) in live cells
+        a, b = max(dr, r0), min(dr + hs, r1)
+        e, f = max(dc, c0), min(dc + ws, c1)
+        if a < b and e < f:
+            win = out[a - r0 : b - r0, e - c0 : f - c0]
+            np.copyto(win, saved.data[a - dr : b - dr, e - dc : f - dc], where=win == UNKNOWN)
+    elif saved.origin[2] == live.origin[2]:
+        # Parallel axes: the nearest saved row and column of each result row and column.
+        d = saved._to_grid_frame(np.array([live.origin[:2]]))[0]  # live origin, saved frame [m]
+        cs = np.floor((d[0] + (np.arange(c0, c1) + 0.5) * res) / saved.resolution).astype(np.intp)
+        rs = np.floor((d[1] + (np.arange(r0, r1) + 0.5) * res) / saved.resolution).astype(np.intp)
+        okc = (cs >= 0) & (cs < ws)
+        okr = (rs >= 0) & (rs < hs)
+        if okc.any() and okr.any():
+            sub = out[np.ix_(okr, okc)]
+            np.copyto(sub, saved.data[np.ix_(rs[okr], cs[okc])], where=sub == UNKNOWN)
+            out[np.ix_(okr, okc)] = sub
+    else:
+        rr, cc = np.nonzero(out == UNKNOWN)
+        if rr.size:
+            u = (cc + c0 + 0.5) * res
+            v = (rr + r0 + 0.5) * res
+            ox, oy, ly = live.origin
+            cl, sl = math.cos(ly), math.sin(ly)
+            xy = np.column_stack((ox + cl * u - sl * v, oy + sl * u + cl * v))
+            src = saved.world_to_cell(xy)
+            ok = saved.cell_inside(src)
+            out[rr[ok], cc[ok]] = saved.data[src[ok, 0], src[ok, 1]]
+    ox, oy, ly = live.origin
+    du, dv = c0 * res, r0 * res
+    cl, sl = math.cos(ly), math.sin(ly)
+    origin = (ox + cl * du - sl * dv, oy + sl * du + cl * dv, ly) if (r0 or c0) else live.origin
+    return OccupancyGrid(data=out, resolution=res, origin=origin)

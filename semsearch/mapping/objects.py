@@ -20,15 +20,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linear_sum_assignment
-from scipy.stats import chi2
 
 from semsearch._geometry import wrap_angles
+from semsearch._lazy import lazy_module
 from semsearch._validation import (
     _short,
     as_float_array,
@@ -39,6 +38,12 @@ from semsearch._validation import (
 )
 from semsearch.mapping.detector import DirichletDetectorModel
 from semsearch.types import Detection
+
+if TYPE_CHECKING:
+    from scipy import optimize, special
+else:  # scipy.stats alone took a second to import; the package needs one quantile of it
+    optimize = lazy_module("scipy.optimize")
+    special = lazy_module("scipy.special")
 
 __all__ = [
     "DEFAULT_GATE_PROBABILITY",
@@ -295,6 +300,14 @@ def init_object_position(
     return _init(pm, pc, zz, sd)
 
 
+def _class_update(model: DirichletDetectorModel, prior: _F, confidences: _F) -> _F:
+    """``model.update(prior, confidences)`` for a belief the map made and a Detection's
+    confidences (both checked already): the unchecked path unless a subclass overrides update."""
+    if type(model).update is DirichletDetectorModel.update:
+        return model._update_unchecked(prior, confidences)
+    return model.update(prior, confidences)
+
+
 # --------------------------------------------------------------------------- data types
 
 
@@ -433,6 +446,34 @@ class MapObject:
         return cls(**{str(k): v for k, v in data.items()})
 
 
+def _trusted_object(
+    *, id: int, mean: _F, cov: _F, class_probs: _F, room_id: int = 0,
+    n_observations: int = 1, last_seen: float = 0.0,
+) -> MapObject:
+    """A :class:`MapObject` from values the map computed itself (the validation was done
+    at the boundary: detections, poses): what ``__post_init__`` stores, without its checks.
+
+    The stored values are the same bit for bit: the mean copied, the covariance
+    symmetrised as ``check_covariance`` does, the class probabilities renormalised only
+    when off by more than 1e-12.
+    """
+    out = object.__new__(MapObject)
+    m = np.asarray(mean, dtype=np.float64)
+    c = np.asarray(cov, dtype=np.float64)
+    probs = np.asarray(class_probs, dtype=np.float64)
+    total = float(probs.sum())
+    if abs(total - 1.0) > 1e-12:
+        probs = probs / total
+    object.__setattr__(out, "id", int(id))
+    object.__setattr__(out, "mean", readonly(m.copy()))
+    object.__setattr__(out, "cov", readonly(0.5 * (c + c.T)))
+    object.__setattr__(out, "class_probs", readonly(probs.copy()))
+    object.__setattr__(out, "room_id", int(room_id))
+    object.__setattr__(out, "n_observations", int(n_observations))
+    object.__setattr__(out, "last_seen", float(last_seen))
+    return out
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ObjectMapUpdate:
     """What one frame did to an :class:`ObjectMap`.
@@ -499,11 +540,7 @@ def _check_detections(detections: Any, n_classes: int) -> list[Detection]:
                 f"detections[{i}].confidences must have length {n_classes} (the map's "
                 f"vocabulary), got length {d.confidences.shape[0]}"
             )
-        if not (np.all(np.isfinite(d.confidences)) and np.all(np.isfinite(d.meas_cov))):
-            raise ValueError(
-                f"detections[{i}] must be finite, got confidences={d.confidences.tolist()}, "
-                f"meas_cov={d.meas_cov.tolist()}"
-            )
+        # Finite confidences and meas_cov: checked once, by Detection itself (read-only).
         out.append(d)
     return out
 
@@ -527,8 +564,12 @@ def _gate_probabilities(
 
 
 def _chi2_2dof(probability: float) -> float:
-    """chi2.ppf(probability, df=2) = -2 log(1 - probability)."""
-    return float(chi2.ppf(probability, df=2))
+    """chi2.ppf(probability, df=2) = -2 log(1 - probability), for probability in [0, 1].
+
+    Computed as scipy.stats.chi2 does (``2 * gammaincinv(df / 2, p)``, so bit for bit
+    the same) without importing scipy.stats.
+    """
+    return float(2.0 * special.gammaincinv(1.0, probability))
 
 
 def _associate(
@@ -571,7 +612,7 @@ def _associate(
     det_s = a * c - b * b
     d2 = (c * dz[..., 0] ** 2 - 2.0 * b * dz[..., 0] * dz[..., 1] + a * dz[..., 1] ** 2) / det_s
     uniform = np.full(model.n_classes, 1.0 / model.n_classes)
-    q_det = np.array([model.update(uniform, det.confidences) for det in dets])  # (D, C)
+    q_det = np.array([_class_update(model, uniform, det.confidences) for det in dets])  # (D, C)
     overlap = q_det @ probs.T  # (D, O)
     compatible = valid[None] & (det_s > 0.0) & (overlap >= min_class_overlap)
     feasible = compatible & (d2 <= gate)
@@ -583,7 +624,7 @@ def _associate(
         worst = gate - 2.0 * math.log(floor)
         big = worst * (min(n_det, n_obj) + 1) + 1.0
         cost = np.where(feasible, d2 + class_cost, big)
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = optimize.linear_sum_assignment(cost)
         keep = feasible[rows, cols]
         out[rows[keep]] = cols[keep]
     ambiguous = (out == _NEW) & np.any(compatible & (d2 <= new_gate), axis=1)
@@ -849,7 +890,7 @@ class ObjectMap:
         self._next_id = 0
         # Pairs (a, b), a < b, of ids that have carried detections of one frame together:
         # the detector saw two objects there, so they are never merged.
-        self._seen_together: set[tuple[int, int]] = set()
+        self._seen_together = _CoSeen()
 
     @classmethod
     def from_objects(
@@ -1061,16 +1102,17 @@ class ObjectMap:
             if j >= 0:
                 o = objs[j]
                 mean, cov = _update(np.asarray(o.mean), np.asarray(o.cov), pm, pc, z, sd)
-                probs = self._model.update(o.class_probs, det.confidences)
-                new_objects[o.id] = replace(o, mean=mean, cov=cov, class_probs=probs,
-                                            n_observations=o.n_observations + 1, last_seen=t)
+                probs = _class_update(self._model, np.asarray(o.class_probs), det.confidences)
+                new_objects[o.id] = _trusted_object(
+                    id=o.id, mean=mean, cov=cov, class_probs=probs, room_id=o.room_id,
+                    n_observations=o.n_observations + 1, last_seen=t)
                 updated.append(o.id)
                 assignment.append(o.id)
             elif j == _NEW:
                 mean, cov = _init(pm, pc, z, sd)
-                probs = self._model.update(uniform, det.confidences)
-                new_objects[next_id] = MapObject(id=next_id, mean=mean, cov=cov,
-                                                 class_probs=probs, n_observations=1, last_seen=t)
+                probs = _class_update(self._model, uniform, det.confidences)
+                new_objects[next_id] = _trusted_object(id=next_id, mean=mean, cov=cov,
+                                                       class_probs=probs, n_observations=1, last_seen=t)
                 created.append(next_id)
                 assignment.append(next_id)
                 next_id += 1
@@ -1088,9 +1130,7 @@ class ObjectMap:
             return oid
 
         carriers = sorted({final(oid) for oid in created + updated})
-        self._seen_together.update(
-            (a, b) for k, a in enumerate(carriers) for b in carriers[k + 1:]
-        )
+        self._seen_together.add_frame(carriers)
         return ObjectMapUpdate(
             created=tuple(created),
             updated=tuple(final(oid) for oid in updated),
@@ -1109,8 +1149,7 @@ class ObjectMap:
             others = [o for o in self._objects.values() if o.id not in carriers]
             for u in sorted(active):
                 ou = self._objects[u]
-                cands = [o for o in others
-                         if (min(u, o.id), max(u, o.id)) not in self._seen_together]
+                cands = [o for o in others if not self._seen_together.together(u, o.id)]
                 if not cands:
                     continue
                 diff = np.array([o.mean for o in cands]) - ou.mean  # (N, 2)
@@ -1130,12 +1169,7 @@ class ObjectMap:
             _, u, v = best
             kept, removed = min(u, v), max(u, v)
             self._objects[kept] = self._fused(self._objects[kept], self._objects.pop(removed))
-            self._seen_together = {
-                (min(p, q), max(p, q))
-                for p, q in ((kept if p == removed else p, kept if q == removed else q)
-                             for p, q in self._seen_together)
-                if p != q
-            }
+            self._seen_together.relabel(removed, kept)
             active.discard(removed)
             carriers.discard(removed)
             active.add(kept)
@@ -1149,7 +1183,7 @@ class ObjectMap:
         mean, cov = _fuse(np.asarray(kept.mean), np.asarray(kept.cov),
                           np.asarray(removed.mean), np.asarray(removed.cov))
         probs = _fuse_class_probs(np.asarray(kept.class_probs), np.asarray(removed.class_probs))
-        return MapObject(
+        return _trusted_object(
             id=kept.id, mean=mean, cov=cov, class_probs=probs,
             room_id=kept.room_id if kept.room_id else removed.room_id,
             n_observations=kept.n_observations + removed.n_observations,
@@ -1189,3 +1223,67 @@ class ObjectMap:
             changed[oid] = self._objects[oid].with_room(_check_int(f"rooms[{oid!r}]", room, 0))
         self._objects.update(changed)
         return self.objects
+
+
+class _CoSeen:
+    """Which objects have carried detections of one frame together (they are never merged).
+
+    A frame of at most ``small_frame`` carriers (every frame of an ordinary episode) adds
+    its pairs to a set of pairs, as before. A larger frame is stored as a group instead: it
+    gets a serial number, and each of its objects the set of serials of the groups it is
+    in, so that it costs n entries, not n (n - 1) / 2 pairs (a frame of 10,000 detections
+    was 5e7 pairs). ``together(a, b)`` is true iff a recorded frame held both, exactly what
+    the set of all pairs answered. A large frame whose carriers all belong to the last
+    group adds nothing.
+    """
+
+    __slots__ = ("_frames_of", "_last", "_pairs", "_serial", "_small")
+
+    def __init__(self, small_frame: int = 32) -> None:
+        self._small = small_frame
+        self._pairs: set[tuple[int, int]] = set()
+        self._frames_of: dict[int, set[int]] = {}
+        self._last: frozenset[int] = frozenset()
+        self._serial = 0
+
+    def add_frame(self, carriers: Sequence[int]) -> None:
+        """Record that ``carriers`` (object ids) carried detections of one frame."""
+        ids = sorted(set(carriers))
+        if len(ids) <= self._small:
+            self._pairs.update((a, b) for k, a in enumerate(ids) for b in ids[k + 1:])
+            return
+        members = frozenset(ids)
+        if members <= self._last:
+            return
+        serial = self._serial
+        self._serial += 1
+        for oid in ids:
+            self._frames_of.setdefault(oid, set()).add(serial)
+        self._last = members
+
+    def together(self, a: int, b: int) -> bool:
+        """Whether objects ``a`` and ``b`` (a != b) have been in one recorded frame."""
+        if (min(a, b), max(a, b)) in self._pairs:
+            return True
+        fa = self._frames_of.get(a)
+        if not fa:
+            return False
+        fb = self._frames_of.get(b)
+        return fb is not None and not fa.isdisjoint(fb)
+
+    def relabel(self, removed: int, kept: int) -> None:
+        """Object ``removed`` was merged into ``kept``: its pairs and groups become ``kept``'s."""
+        self._pairs = {
+            (min(p, q), max(p, q))
+            for p, q in ((kept if p == removed else p, kept if q == removed else q) for p, q in self._pairs)
+            if p != q
+        }
+        frames = self._frames_of.pop(removed, None)
+        if frames:
+            self._frames_of.setdefault(kept, set()).update(frames)
+        if removed in self._last:
+            self._last = (self._last - {removed}) | {kept}
+
+    def __len__(self) -> int:
+        """Stored entries: pairs, plus (object, group) memberships."""
+        return len(self._pairs) + sum(len(f) for f in self._frames_of.values())

@@ -16,14 +16,19 @@ sight, the SLAM stand-in's log-odds mapping and the visibility region of goal fo
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from semsearch._lazy import lazy_module
 from semsearch._validation import _short, as_float_array, check_finite_scalar, check_positive
-from semsearch.mapping import _kernels
 from semsearch.mapping.grid import OccupancyGrid
+
+if TYPE_CHECKING:
+    from semsearch.mapping import _kernels
+else:  # numba is imported, and the kernels decorated, at the first call
+    _kernels = lazy_module("semsearch.mapping._kernels")
 
 __all__ = ["cast_rays", "integrate_scan", "line_of_sight", "lines_of_sight"]
 

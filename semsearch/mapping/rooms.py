@@ -36,13 +36,18 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage as ndi
 
+from semsearch._lazy import lazy_module
 from semsearch._validation import _short, check_finite_scalar, check_positive, readonly
+
+if TYPE_CHECKING:
+    from scipy import ndimage as ndi
+else:
+    ndi = lazy_module("scipy.ndimage")
 
 __all__ = [
     "ROOM_METHODS",
@@ -62,8 +67,8 @@ ROOM_METHODS: dict[str, tuple[float, float]] = {
 }
 
 _FREE, _OCCUPIED, _UNKNOWN = 0, 1, -1
-_CONN4 = ndi.generate_binary_structure(2, 1)
-_CONN8 = ndi.generate_binary_structure(2, 2)
+_CONN4 = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)  # ndi.generate_binary_structure(2, 1)
+_CONN8 = np.ones((3, 3), dtype=bool)  # ndi.generate_binary_structure(2, 2)
 
 
 # -- input checks ---------------------------------------------------------------------------

@@ -36,16 +36,28 @@ wall thinner than the radius, the wall is see-through near it; pass
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage as ndi
 
+from semsearch._lazy import lazy_module
 from semsearch._validation import as_float_array, check_finite_scalar, check_positive
 from semsearch.mapping.grid import FREE, OCCUPIED, OccupancyGrid
 from semsearch.mapping.raycast import _check_grid, cast_rays
 
-__all__ = ["DEFAULT_OVERSAMPLE", "DEFAULT_SEE_THROUGH_RADIUS", "default_n_rays", "visibility_region"]
+if TYPE_CHECKING:
+    from scipy import ndimage as ndi
+else:
+    ndi = lazy_module("scipy.ndimage")
+
+__all__ = [
+    "DEFAULT_OVERSAMPLE",
+    "DEFAULT_SEE_THROUGH_RADIUS",
+    "MAX_DEFAULT_RAYS",
+    "default_n_rays",
+    "visibility_region",
+]
 
 #: Rays per cell of arc at d_max: ray spacing at d_max is res / DEFAULT_OVERSAMPLE.
 DEFAULT_OVERSAMPLE = 4.0
@@ -54,6 +66,10 @@ DEFAULT_OVERSAMPLE = 4.0
 DEFAULT_SEE_THROUGH_RADIUS = 0.25
 
 _TIE = 1e-9  # fraction of a ray step within which a cell counts as half-way between two rays
+
+#: Most rays :func:`visibility_region` casts by default (about 64 MB of angles and ranges):
+#: a ``d_max`` that would need more, even after clamping it to the grid's extent, is refused.
+MAX_DEFAULT_RAYS = 2**22
 
 
 def default_n_rays(d_max: float, resolution: float, oversample: float = DEFAULT_OVERSAMPLE) -> int:
@@ -96,7 +112,9 @@ def visibility_region(
         The point p (the object's mean), world frame [m]; it may lie off the grid.
     d_min, d_max : float
         Sensing range [m], ``0 <= d_min <= d_max``, ``d_max > 0``; compared with the
-        distance from p to each cell's centre.
+        distance from p to each cell's centre. A ``d_max`` beyond the farthest cell centre
+        of the grid is clamped to that distance (no cell lies farther, so the region is the
+        same; the default ray count, and the memory, stay bounded by the grid).
     block_unknown : bool
         If True (default), unknown cells and the grid's edge block the line of sight
         too, as METHOD.md asks ("conservatively"); if False only occupied cells do.
@@ -115,7 +133,8 @@ def visibility_region(
     Raises
     ------
     TypeError, ValueError
-        On a non-grid, a bad point, range or ray count.
+        On a non-grid, a bad point, range or ray count, or a ``d_max`` that needs more than
+        :data:`MAX_DEFAULT_RAYS` rays (a point far off the grid).
 
     Notes
     -----
@@ -148,14 +167,25 @@ def visibility_region(
     if clear_r < 0.0:
         raise ValueError(f"see_through_radius must be >= 0 [m], got {see_through_radius!r}")
     res = grid.resolution
+    h, w = grid.shape
+    corners = grid.cell_to_world(np.array([[0, 0], [0, w - 1], [h - 1, 0], [h - 1, w - 1]], dtype=np.intp))
+    # Every cell centre lies in the corners' hull; the margin absorbs rounding.
+    far = float(np.max(np.hypot(corners[:, 0] - p[0], corners[:, 1] - p[1]))) * (1.0 + 1e-9) + 1e-9 * res
+    if hi > far:  # no cell centre lies farther: the same region, a bounded ray count
+        hi = far
     if n_rays is None:
         n = default_n_rays(hi, res)
+        if n > MAX_DEFAULT_RAYS:
+            raise ValueError(
+                f"d_max={d_max!r} m (clamped to {hi:.6g} m, the farthest cell of the grid from "
+                f"point_xy) needs {n} rays, more than MAX_DEFAULT_RAYS={MAX_DEFAULT_RAYS}; "
+                "pass n_rays= or a smaller d_max"
+            )
     else:
         if isinstance(n_rays, bool) or not isinstance(n_rays, (int, np.integer)) or n_rays < 8:
             raise ValueError(f"n_rays must be an int >= 8, got {n_rays!r}")
         n = int(n_rays)
 
-    h, w = grid.shape
     out = np.zeros((h, w), dtype=bool)
     # Candidate window: every cell whose centre can lie within d_max of p.
     prc = grid.world_to_cell(p)[0]

@@ -36,14 +36,22 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage
 
+from semsearch._arrays import support_box
+from semsearch._lazy import lazy_module
 from semsearch._validation import check_probability, readonly
-from semsearch.planning import _kernels
+
+if TYPE_CHECKING:
+    from scipy import ndimage
+
+    from semsearch.planning import _kernels
+else:
+    ndimage = lazy_module("scipy.ndimage")
+    _kernels = lazy_module("semsearch.planning._kernels")
 
 __all__ = [
     "ACTIONS",
@@ -54,6 +62,7 @@ __all__ = [
     "coarsen_values",
     "inflate",
     "planning_grid",
+    "support_box",
 ]
 
 #: The 8 moves as ``(d_row, d_col)``, row growing with +y, clockwise from north:
@@ -380,8 +389,13 @@ def inflate(grid_free: Any, radius_cells: float, *, unknown_is_free: bool = Fals
         return np.zeros(free.shape, bool)
     if free.all():
         return np.ones(free.shape, bool)
-    dist = ndimage.distance_transform_edt(free)
-    return np.asarray(dist > r)
+    # Only the free cells' bounding box, grown by one (non-free) cell, can be free in the
+    # configuration space, and every free cell's nearest non-free cell lies in that box:
+    # the same distances as over the whole grid, at a cost that grows with the known map.
+    out = np.zeros(free.shape, bool)
+    box = support_box(free, 1)
+    out[box] = ndimage.distance_transform_edt(free[box]) > r
+    return out
 
 
 def _pad_blocks(arr: NDArray[Any], factor: int, fill: Any) -> NDArray[Any]:

@@ -34,13 +34,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage as ndi
-from scipy import signal, special
 
+from semsearch._lazy import lazy_module
 from semsearch._validation import _short, as_float_array, check_covariance, check_positive, check_probability
 
 if TYPE_CHECKING:
+    from scipy import ndimage as ndi
+    from scipy import signal, special
+
     from semsearch.mapping.frontiers import FrontierEdge
+else:  # scipy.signal alone took seconds to import
+    ndi = lazy_module("scipy.ndimage")
+    signal = lazy_module("scipy.signal")
+    special = lazy_module("scipy.special")
 
 __all__ = [
     "DEFAULT_N_SIGMA",
@@ -60,7 +66,8 @@ _SUBSAMPLES = 9  # sub-intervals per cell along the split axis of the position k
 
 
 def position_kernel(
-    cov_xy: ArrayLike, resolution: float, *, n_sigma: float = DEFAULT_N_SIGMA
+    cov_xy: ArrayLike, resolution: float, *, n_sigma: float = DEFAULT_N_SIGMA,
+    max_half: tuple[int, int] | None = None,
 ) -> NDArray[np.float64]:
     """The robot's position Gaussian discretised on the grid.
 
@@ -75,6 +82,11 @@ def position_kernel(
     n_sigma : float
         Truncation [standard deviations], > 0: the kernel spans the cells that reach
         within ``n_sigma`` marginal standard deviations of the mean along each axis.
+    max_half : (int, int), optional
+        Largest half-sizes ``(hr, hc)`` [cells]: a grid of H x W cells needs no offset
+        beyond ``(H - 1, W - 1)``, so :func:`gaussian_reward` clips the kernel to its grid
+        (a lost robot's Gaussian of 30 m would otherwise span millions of cells). The
+        clipped kernel is renormalised, which scales the reward by a constant.
 
     Returns
     -------
@@ -113,6 +125,8 @@ def position_kernel(
     sx, sy = math.sqrt(max(cov[0, 0], 0.0)), math.sqrt(max(cov[1, 1], 0.0))
     hc = max(0, math.ceil(ns * sx / res - 0.5))
     hr = max(0, math.ceil(ns * sy / res - 0.5))
+    if max_half is not None:
+        hr, hc = min(hr, max(0, int(max_half[0]))), min(hc, max(0, int(max_half[1])))
     if hc == 0 and hr == 0:
         return np.ones((1, 1))
     if cov[1, 1] > cov[0, 0]:  # split the axis with the larger variance
@@ -121,7 +135,12 @@ def position_kernel(
     else:
         k = _cell_masses(cov, res, hc, hr)
     k = np.clip(0.5 * (k + k[::-1, ::-1]), 0.0, None)  # exact central symmetry despite round-off
-    return np.asarray(k / k.sum(), dtype=np.float64)
+    total = float(k.sum())
+    if not total > 0.0:
+        # A Gaussian so wide that every cell's mass underflows (clipped by max_half): on
+        # so small a box it is flat.
+        k, total = np.ones_like(k), float(k.size)
+    return np.asarray(k / total, dtype=np.float64)
 
 
 def _cell_masses(cov: NDArray[np.float64], res: float, ha: int, hb: int) -> NDArray[np.float64]:
@@ -148,6 +167,37 @@ def _cell_masses(cov: NDArray[np.float64], res: float, ha: int, hb: int) -> NDAr
     mass_b = np.diff(cdf, axis=0)  # (2 hb + 1, n_sub)
     joint = mass_b * mass_a[None, :]
     return np.asarray(joint.reshape(2 * hb + 1, 2 * ha + 1, s).sum(axis=2), dtype=np.float64)
+
+
+#: Kernels with both sides above this [cells] are tested for separability at their peak
+#: instead of by an SVD, whose cost (cubic in the side) would dominate a lost robot's step.
+_SVD_MAX_SIDE = 64
+
+
+def _rank_one_factors(k: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """``(col, row)`` with ``k == outer(col, row)`` when ``k`` is separable (rank one), else None.
+
+    Small kernels, all that a localised robot's Gaussian gives, are factored by an SVD (the
+    factors the benchmark tables were run with); a large one by its peak's row and column,
+    checked against the whole kernel to 1e-12 of its peak.
+    """
+    if min(k.shape) <= _SVD_MAX_SIDE:
+        u, sv, vt = np.linalg.svd(k)
+        if not (sv.size < 2 or sv[1] <= 1e-12 * sv[0]):
+            return None
+        col = u[:, 0] * math.sqrt(sv[0])
+        row = vt[0] * math.sqrt(sv[0])
+        if col.sum() < 0.0:
+            col, row = -col, -row
+        return col, row
+    i, j = np.unravel_index(int(np.argmax(k)), k.shape)
+    peak = float(k[i, j])
+    if not peak > 0.0:
+        return None
+    col, row = k[:, j] / math.sqrt(peak), k[i, :] / math.sqrt(peak)
+    if np.max(np.abs(np.outer(col, row) - k)) > 1e-12 * peak:
+        return None
+    return col, row
 
 
 def _check_kernel(kernel: Any) -> NDArray[np.float64]:
@@ -214,13 +264,10 @@ def expected_reward(weights: ArrayLike, kernel: ArrayLike) -> NDArray[np.float64
 
 def _correlate(w: NDArray[np.float64], k: NDArray[np.float64]) -> NDArray[np.float64]:
     """Zero-padded correlation of ``w`` with the centred kernel ``k``, >= 0."""
-    u, sv, vt = np.linalg.svd(k)
-    if sv.size < 2 or sv[1] <= 1e-12 * sv[0]:
+    factors = _rank_one_factors(k)
+    if factors is not None:
         # Separable: two exact 1-D passes (zeros stay zero).
-        col = u[:, 0] * math.sqrt(sv[0])
-        row = vt[0] * math.sqrt(sv[0])
-        if col.sum() < 0.0:
-            col, row = -col, -row
+        col, row = factors
         out = ndi.correlate1d(w, np.clip(col, 0.0, None), axis=0, mode="constant", cval=0.0)
         out = ndi.correlate1d(out, np.clip(row, 0.0, None), axis=1, mode="constant", cval=0.0)
     else:
@@ -240,7 +287,8 @@ def gaussian_reward(
 ) -> NDArray[np.float64]:
     """The default :class:`~semsearch.protocols.RewardBuilder`: weights under the position Gaussian.
 
-    ``expected_reward(weights, position_kernel(cov_xy, resolution))``.
+    ``expected_reward(weights, position_kernel(cov_xy, resolution))``, the kernel clipped
+    to the grid (``max_half``): the cost is bounded by the map, whatever the pose belief.
 
     Examples
     --------
@@ -249,7 +297,9 @@ def gaussian_reward(
     >>> round(float(r.sum()), 12), bool(r[2, 2] == r.max())
     (1.0, True)
     """
-    return expected_reward(weights, position_kernel(cov_xy, resolution))
+    shape = np.shape(weights)
+    max_half = (shape[0] - 1, shape[1] - 1) if len(shape) == 2 else None
+    return expected_reward(weights, position_kernel(cov_xy, resolution, max_half=max_half))
 
 
 def _edge_probabilities(edges: Sequence[FrontierEdge], room_probability: Any) -> NDArray[np.float64]:

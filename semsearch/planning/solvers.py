@@ -53,14 +53,19 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from semsearch._lazy import lazy_module
 from semsearch._validation import check_finite_scalar, check_positive, check_rng, readonly
-from semsearch.planning import _kernels
 from semsearch.planning.mdp import GridMDP
+
+if TYPE_CHECKING:
+    from semsearch.planning import _kernels
+else:  # numba is imported, and the kernels decorated, at the first solve
+    _kernels = lazy_module("semsearch.planning._kernels")
 
 __all__ = ["AUTO_LRTDP_BACKUPS", "METHODS", "Solution", "admissible_heuristic", "choose_method", "solve"]
 

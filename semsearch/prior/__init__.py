@@ -10,7 +10,9 @@ Qian, Fu, Xiao, Section "Semantic Prior Knowledge" and METHOD.md section 5:
   :func:`evidence_from_objects` (the lambda threshold), :meth:`SemanticPrior.default` (a
   knowledge base learned from ProcTHOR houses, shipped in ``data/``),
   :meth:`SemanticPrior.uniform` (the Method-S ablation, :class:`UniformPrior`);
-- :data:`DEFAULT_ALIASES`: detector names (COCO, mpcat40) -> knowledge-base names.
+- :data:`DEFAULT_ALIASES`: detector names (COCO, mpcat40, R2V) -> knowledge-base names;
+  :data:`~semsearch.prior.aliases.NO_EVIDENCE_CLASSES`: names that carry no room-type
+  evidence on purpose (walls, doors, stairs, catch-alls).
 
 pgmpy is imported only when a pgmpy model is built (queries do not need it); matplotlib only by
 :mod:`semsearch.prior.viz`.

@@ -621,6 +621,82 @@ def _room_prior(
     return {rt: w / total for rt, w in weights.items()}
 
 
+def _check_independent(
+    spec: Any, networks: Mapping[str, RoomTypeNetwork], tree_vocab: frozenset[str]
+) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]]]:
+    """Validate ``independent``; return its counts and its presence probabilities per type."""
+    counts: dict[str, dict[str, float]] = {}
+    probs: dict[str, dict[str, float]] = {}
+    if spec is None:
+        return counts, probs
+    if not isinstance(spec, Mapping):
+        raise TypeError(
+            f"independent must be a mapping class -> {{room type: count}}, got {_short(spec)}"
+        )
+    tree_norm = {normalise_name(c): c for c in tree_vocab}
+    for name in sorted(spec, key=str):
+        check_class_name("independent key", name)
+        if name in tree_vocab or normalise_name(name) in tree_norm:
+            other = name if name in tree_vocab else tree_norm[normalise_name(name)]
+            raise ValueError(
+                f"independent class {name!r} must not be (or normalise like) a class of the "
+                f"networks, got it next to the network class {other!r}"
+            )
+        per_type = spec[name]
+        if not isinstance(per_type, Mapping):
+            raise TypeError(
+                f"independent[{name!r}] must be a mapping room type -> count, got {_short(per_type)}"
+            )
+        for rt in per_type:
+            if rt not in networks:
+                raise ValueError(
+                    f"independent[{name!r}] has room type {rt!r}, which must be one of "
+                    f"{list(networks)}"
+                )
+        counts[name] = {}
+        probs[name] = {}
+        for rt, net in networks.items():
+            c = check_finite_scalar(f"independent[{name!r}][{rt!r}]", per_type.get(rt, 0.0))
+            if c < 0.0 or c > net.n_rooms * (1.0 + 1e-9):
+                raise ValueError(
+                    f"independent[{name!r}][{rt!r}] must be a count of rooms in "
+                    f"[0, {net.n_rooms!r}], got {c!r}"
+                )
+            counts[name][rt] = c
+            probs[name][rt] = (c + net.alpha) / (net.n_rooms + 2.0 * net.alpha)
+    return counts, probs
+
+
+def _check_no_evidence(spec: Any) -> dict[str, str]:
+    """``no_evidence`` as a dict normalised name -> reason."""
+    if spec is None:
+        from semsearch.prior.aliases import NO_EVIDENCE_CLASSES
+
+        return dict(NO_EVIDENCE_CLASSES)
+    if isinstance(spec, (str, bytes)):
+        raise TypeError(
+            f"no_evidence must be a mapping name -> reason or an iterable of names, got the "
+            f"string {spec!r}"
+        )
+    if isinstance(spec, Mapping):
+        items = [(k, spec[k]) for k in spec]
+    else:
+        try:
+            items = [(k, "no evidence") for k in spec]
+        except TypeError:
+            raise TypeError(
+                f"no_evidence must be a mapping name -> reason or an iterable of names, got "
+                f"{_short(spec)}"
+            ) from None
+    out = {}
+    for key, reason in items:
+        check_class_name("no_evidence key", key)
+        if not isinstance(reason, str):
+            raise TypeError(f"no_evidence[{key!r}] must be a reason (str), got {_short(reason)}")
+        out[normalise_name(key)] = reason
+    return out
+
+
 #: How :meth:`SemanticPrior.target_probability` combines the room-type networks.
 COMBINE_MODES = ("max", "mixture")
 
@@ -644,6 +720,22 @@ class SemanticPrior:
         default :data:`~semsearch.prior.aliases.DEFAULT_ALIASES`.
     metadata : mapping, optional
         Free-form provenance, kept in files.
+    independent : mapping str -> (mapping str -> float), optional
+        Classes outside the networks' trees: class -> {room type: expected number of that
+        type's rooms holding it}, each in [0, ``n_rooms`` of the type's network] (a missing
+        room type counts 0). Such a class is a presence variable independent of every other
+        class given the room type, with
+        ``P_k(c) = (count_k + alpha_k) / (n_rooms_k + 2 alpha_k)``, the same Lidstone law as
+        the networks' CPDs (so a class never seen in type k has that network's
+        :attr:`~RoomTypeNetwork.unseen_probability`). It extends the vocabulary without
+        touching the trees: a query that names no such class gives exactly the answer it
+        gives without them. The default knowledge base uses them for the classes ProcTHOR's
+        houses lack (:attr:`independent_classes`). Names must not be classes of a network.
+    no_evidence : mapping str -> str or iterable of str, optional
+        Names that resolve to no class on purpose (name -> reason); default
+        :data:`~semsearch.prior.aliases.NO_EVIDENCE_CLASSES`. Looked up by normalised name,
+        and only for names that resolve to no class: as evidence they are ignored without a
+        warning, as a target they raise ``ValueError`` with the reason.
     combine : {'mixture', 'max'}
         How :meth:`target_probability` combines the room-type networks. ``'mixture'``
         (the default): Bayesian model averaging over room types,
@@ -682,10 +774,13 @@ class SemanticPrior:
     __slots__ = (
         "_aliases",
         "_cache",
+        "_independent",
+        "_independent_counts",
         "_infer_cache",
         "_lookup",
         "_models",
         "_networks",
+        "_no_evidence",
         "_norm_vocab",
         "_post_cache",
         "_room_prior",
@@ -703,6 +798,8 @@ class SemanticPrior:
         aliases: Mapping[str, str] | None = None,
         metadata: Mapping[str, Any] | None = None,
         combine: str = "mixture",
+        independent: Mapping[str, Mapping[str, float]] | None = None,
+        no_evidence: Mapping[str, str] | Iterable[str] | None = None,
     ) -> None:
         if combine not in COMBINE_MODES:
             raise ValueError(f"combine must be one of {COMBINE_MODES}, got {_short(combine)}")
@@ -719,10 +816,17 @@ class SemanticPrior:
             by_type[net.room_type] = net
         self._networks = dict(sorted(by_type.items()))
         self._room_prior = _room_prior(room_prior, self._networks)
-        self._vocab = frozenset(c for net in nets for c in net.classes)
+        tree_vocab = frozenset(c for net in nets for c in net.classes)
+        self._independent_counts, self._independent = _check_independent(
+            independent, self._networks, tree_vocab
+        )
+        self._vocab = tree_vocab | frozenset(self._independent)
         self._norm_vocab: dict[str, str] = {}
-        for c in sorted(self._vocab):
+        for c in sorted(tree_vocab):
             self._norm_vocab.setdefault(normalise_name(c), c)
+        for c in sorted(self._independent):  # after the trees' names: they never shadow one
+            self._norm_vocab.setdefault(normalise_name(c), c)
+        self._no_evidence = _check_no_evidence(no_evidence)
         table = DEFAULT_ALIASES if aliases is None else aliases
         if not isinstance(table, Mapping):
             raise TypeError(f"aliases must be a mapping str -> str, got {_short(table)}")
@@ -751,6 +855,7 @@ class SemanticPrior:
         room_prior: str | Mapping[str, float] = "uniform",
         aliases: Mapping[str, str] | None = None,
         combine: str = "mixture",
+        no_evidence: Mapping[str, str] | Iterable[str] | None = None,
     ) -> SemanticPrior:
         """Learn a prior from labelled rooms ``(room_type, classes)``.
 
@@ -765,7 +870,7 @@ class SemanticPrior:
         min_count : float
             A class enters a room type's network if present in at least this many of its
             rooms.
-        room_prior, aliases, combine
+        room_prior, aliases, combine, no_evidence
             As in the constructor.
 
         Returns
@@ -810,15 +915,27 @@ class SemanticPrior:
                 f"no room type has a class present in at least min_count={min_count!r} rooms"
             )
         meta = {"source": "from_rooms", "n_rooms": len(parsed), "min_count": min_count}
-        return cls(networks, room_prior=room_prior, aliases=aliases, metadata=meta, combine=combine)
+        return cls(
+            networks, room_prior=room_prior, aliases=aliases, metadata=meta, combine=combine,
+            no_evidence=no_evidence,
+        )
 
     @classmethod
-    def default(cls, *, aliases: Mapping[str, str] | None = None, combine: str = "mixture") -> SemanticPrior:
+    def default(
+        cls,
+        *,
+        aliases: Mapping[str, str] | None = None,
+        combine: str = "mixture",
+        no_evidence: Mapping[str, str] | Iterable[str] | None = None,
+    ) -> SemanticPrior:
         """The knowledge base shipped with semsearch, learned from ProcTHOR houses.
 
         Four room types (Bathroom, Bedroom, Kitchen, LivingRoom), learned by
         ``scripts/build_default_prior.py`` from the 24 ProcTHOR houses and ProcTHOR's
-        placement annotations (Apache-2.0, notice in ``semsearch/prior/data/``).
+        placement annotations (Apache-2.0, notice in ``semsearch/prior/data/``). Its
+        :attr:`independent_classes` cover what detectors of the field output and the houses
+        lack: R2V's bathtubs and entrances, windows, mpcat40's categories (``"table"``,
+        ``"seating"``...), COCO's ovens and keyboards; see ``docs/method.md``, section 5.
 
         Examples
         --------
@@ -830,7 +947,7 @@ class SemanticPrior:
         """
         ref = resources.files("semsearch.prior").joinpath("data").joinpath(_DEFAULT_FILE)
         data = json.loads(ref.read_text(encoding="utf-8"))
-        return cls.from_dict(data, aliases=aliases, combine=combine)
+        return cls.from_dict(data, aliases=aliases, combine=combine, no_evidence=no_evidence)
 
     @classmethod
     def uniform(
@@ -847,7 +964,12 @@ class SemanticPrior:
 
     @classmethod
     def from_dict(
-        cls, data: Mapping[str, Any], *, aliases: Mapping[str, str] | None = None, combine: str = "mixture"
+        cls,
+        data: Mapping[str, Any],
+        *,
+        aliases: Mapping[str, str] | None = None,
+        combine: str = "mixture",
+        no_evidence: Mapping[str, str] | Iterable[str] | None = None,
     ) -> SemanticPrior:
         """A prior from the JSON-ready dict of :meth:`to_dict`."""
         if not isinstance(data, Mapping):
@@ -864,6 +986,8 @@ class SemanticPrior:
             aliases=aliases,
             metadata=data.get("metadata"),
             combine=combine,
+            independent=data.get("independent_classes"),
+            no_evidence=no_evidence,
         )
 
     @classmethod
@@ -873,20 +997,27 @@ class SemanticPrior:
         *,
         aliases: Mapping[str, str] | None = None,
         combine: str = "mixture",
+        no_evidence: Mapping[str, str] | Iterable[str] | None = None,
     ) -> SemanticPrior:
         """Load a prior written by :meth:`to_json`."""
         with open(path, encoding="utf-8") as fh:
             data = json.load(fh)
-        return cls.from_dict(data, aliases=aliases, combine=combine)
+        return cls.from_dict(data, aliases=aliases, combine=combine, no_evidence=no_evidence)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready representation (networks as counts and structure)."""
-        return {
+        out = {
             "format": FORMAT,
             "metadata": self.metadata,
             "room_prior": self._room_prior,
             "networks": [net.to_dict() for net in self._networks.values()],
         }
+        if self._independent_counts:
+            out["independent_classes"] = {
+                c: {rt: round(v, 9) for rt, v in per_type.items()}
+                for c, per_type in self._independent_counts.items()
+            }
+        return out
 
     def to_json(self, path: str | os.PathLike[str]) -> None:
         """Write :meth:`to_dict` as JSON, atomically (temporary file, then ``os.replace``)."""
@@ -903,8 +1034,25 @@ class SemanticPrior:
 
     @property
     def classes(self) -> tuple[str, ...]:
-        """The knowledge base's class vocabulary (union of the networks' classes), sorted."""
+        """The knowledge base's class vocabulary, sorted.
+
+        The union of the networks' classes and the :attr:`independent_classes`.
+        """
         return tuple(sorted(self._vocab))
+
+    @property
+    def independent_classes(self) -> dict[str, dict[str, float]]:
+        """Classes outside the trees: class -> {room type: ``P_k(class present)``}.
+
+        ``P_k = (count_k + alpha_k) / (n_rooms_k + 2 alpha_k)`` from the ``independent``
+        counts (see the class); empty for a prior learned by :meth:`from_rooms`.
+        """
+        return {c: dict(per_type) for c, per_type in self._independent.items()}
+
+    @property
+    def no_evidence(self) -> dict[str, str]:
+        """Names that carry no evidence on purpose: normalised name -> reason."""
+        return dict(self._no_evidence)
 
     @property
     def room_prior(self) -> dict[str, float]:
@@ -946,7 +1094,8 @@ class SemanticPrior:
         Raises
         ------
         ValueError
-            If ``name`` resolves to no class; the message lists close matches.
+            If ``name`` resolves to no class; the message lists close matches, or says why
+            the name carries no evidence (:attr:`no_evidence`).
 
         Examples
         --------
@@ -979,6 +1128,12 @@ class SemanticPrior:
         return out
 
     def _unknown_message(self, arg: str, name: str) -> str:
+        reason = self._no_evidence.get(normalise_name(name))
+        if reason is not None:
+            return (
+                f"{arg} must be a class of the prior, got {name!r}, which carries no room-type "
+                f"evidence on purpose ({reason}): the prior has nothing to say about it"
+            )
         pool = {c: c for c in self._vocab}
         pool.update({k: v for k, v in self._aliases.items() if v in self._vocab})
         close = difflib.get_close_matches(name, list(pool), n=5, cutoff=0.6)
@@ -992,6 +1147,8 @@ class SemanticPrior:
         for name in _check_evidence(evidence):
             c = self._resolve(name)
             if c is None:
+                if normalise_name(name) in self._no_evidence:
+                    continue  # documented: no room-type evidence, ignored without a warning
                 if name not in self._warned:
                     self._warned.add(name)
                     warnings.warn(
@@ -1029,11 +1186,23 @@ class SemanticPrior:
         return self.target_probability(target, ())
 
     def _presence(self, target: str) -> float:
+        ind = self._independent.get(target)
         total = 0.0
         for rt, net in self._networks.items():
-            p = net.marginals()[target] if target in net else net.unseen_probability
+            if ind is not None:
+                p = ind[rt]
+            else:
+                p = net.marginals()[target] if target in net else net.unseen_probability
             total += self._room_prior[rt] * p
         return total
+
+    def _holds_independent(self, room_type: str, classes: Iterable[str]) -> bool:
+        """Whether some class of ``classes`` is an independent class seen in ``room_type``."""
+        for c in classes:
+            counts = self._independent_counts.get(c)
+            if counts is not None and counts[room_type] > 0.0:
+                return True
+        return False
 
     def target_probability(self, target: str, evidence: Iterable[str] = ()) -> float:
         """``P(c_T | E_i, r_i)``: probability that a room with evidence ``E_i`` holds the target.
@@ -1057,7 +1226,11 @@ class SemanticPrior:
             ``B_i`` is empty, the target's :meth:`presence_probability`. With
             ``combine='mixture'``: ``sum_k P(k | E_i) P_k(target | E_i restricted to
             network k)``, ``P_k`` the network's marginal when no evidence class is in it
-            and its ``unseen_probability`` when the target is not.
+            and its ``unseen_probability`` when the target is not. An independent target
+            (:attr:`independent_classes`) has ``P_k(target)`` in network k whatever the
+            evidence; under the max, ``B_i`` are then the types that saw the target. An
+            independent evidence class counts as in network k if type k saw it. Names of
+            :attr:`no_evidence` are ignored without a warning.
 
         Raises
         ------
@@ -1065,7 +1238,8 @@ class SemanticPrior:
             If ``target`` or an evidence element is not a string, or ``evidence`` is a
             string.
         ValueError
-            If ``target`` is unknown (the message lists close matches).
+            If ``target`` is unknown (the message lists close matches) or carries no
+            evidence (:attr:`no_evidence`; the message gives the reason).
 
         Notes
         -----
@@ -1100,10 +1274,13 @@ class SemanticPrior:
             p = 1.0
         elif self.combine == "mixture":
             post = self.room_type_posterior(frozenset(ev))
+            ind_t = self._independent.get(t)
             p = 0.0
             for rt, w in post.items():
                 net = self._networks[rt]
-                if t not in net:
+                if ind_t is not None:
+                    p += w * ind_t[rt]  # independent of the evidence given the room type
+                elif t not in net:
                     p += w * net.unseen_probability
                 else:
                     inside = [c for c in ev if c in net]
@@ -1111,11 +1288,20 @@ class SemanticPrior:
             p = min(1.0, max(0.0, p))
         else:
             best = -1.0
+            ind_t = self._independent.get(t)
             for rt, net in self._networks.items():
-                if t in net:
+                if ind_t is not None:
+                    # B_i: the type has seen the target and holds some evidence class.
+                    if self._independent_counts[t][rt] > 0.0 and (
+                        any(c in net for c in ev) or self._holds_independent(rt, ev)
+                    ):
+                        best = max(best, ind_t[rt])
+                elif t in net:
                     inside = [c for c in ev if c in net]
                     if inside:
                         best = max(best, self._infer(rt, t, inside))
+                    elif self._holds_independent(rt, ev):
+                        best = max(best, net.marginals()[t])
             p = best if best >= 0.0 else self._presence(t)
         if len(self._cache) >= _CACHE_MAX:
             self._cache.clear()
@@ -1126,13 +1312,16 @@ class SemanticPrior:
         """``log P_k(E)`` by the chain rule, one variable-elimination query per factor."""
         net = self._networks[room_type]
         inside = sorted(c for c in evidence if c in net)
-        outside = len(evidence) - len(inside)
+        ind = sorted(c for c in evidence if c in self._independent)
+        outside = len(evidence) - len(inside) - len(ind)
         logp = outside * math.log(net.unseen_probability)
         if inside:
             marg = net.marginals()
             logp += math.log(marg[inside[0]])
             for i in range(1, len(inside)):
                 logp += math.log(self._infer(room_type, inside[i], inside[:i]))
+        for c in ind:  # independent of the rest given the room type
+            logp += math.log(self._independent[c][room_type])
         return logp
 
     def room_type_posterior(self, evidence: Iterable[str] = ()) -> dict[str, float]:
@@ -1152,7 +1341,10 @@ class SemanticPrior:
         -----
         ``P(k | E) ~ pi_k P_k(E)``, with ``P_k(E)`` the probability that every class of
         ``E`` in network k is present (exact, by the chain rule over variable-elimination
-        queries) times ``unseen_probability`` of network k for each class outside it.
+        queries) times ``P_k(c)`` for each independent class ``c`` of ``E``
+        (:attr:`independent_classes`) and ``unseen_probability`` of network k for each
+        other class outside it. Names of :attr:`no_evidence` are left out, as are unknown
+        names (with a warning).
 
         Examples
         --------
@@ -1196,6 +1388,8 @@ class SemanticPrior:
 
     def __repr__(self) -> str:
         sizes = ", ".join(f"{rt}: {len(net)}" for rt, net in self._networks.items())
+        if self._independent:
+            sizes += f"; {len(self._independent)} independent"
         return f"SemanticPrior({len(self._vocab)} classes; {sizes})"
 
     def __iter__(self) -> Iterator[RoomTypeNetwork]:

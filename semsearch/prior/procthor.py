@@ -11,6 +11,12 @@ room.
 ``placement-annotations.json`` says, per object type, how it may be placed in each room
 type: ``inKitchens``, ``inLivingRooms``, ``inBedrooms``, ``inBathrooms`` with values 0 (not
 placed there), 1 (may be placed) and 2 (typically placed).
+
+The vocabulary beyond ProcTHOR's object types (classes the houses do not hold as objects)
+comes from three readers, each giving expected counts of rooms per room type for
+:class:`~semsearch.prior.SemanticPrior`'s ``independent`` classes: the houses' doors and
+windows (:func:`house_openings`), categories over ProcTHOR types (:func:`group_counts`) and
+the annotation row of a ProcTHOR type (:func:`annotation_counts`).
 """
 
 from __future__ import annotations
@@ -26,7 +32,12 @@ from semsearch._validation import _short
 
 __all__ = [
     "ANNOTATION_KEYS",
+    "ENTRANCE",
+    "WINDOW",
+    "annotation_counts",
     "annotation_frequencies",
+    "group_counts",
+    "house_openings",
     "house_rooms",
     "impute_annotated_classes",
     "read_asset_types",
@@ -41,6 +52,12 @@ ANNOTATION_KEYS = {
     "Kitchen": "inKitchens",
     "LivingRoom": "inLivingRooms",
 }
+
+
+#: Class of the room a house's exterior door opens into (:func:`house_openings`).
+ENTRANCE = "Entrance"
+#: Class of a room with a window in one of its walls (:func:`house_openings`).
+WINDOW = "Window"
 
 
 def _load(source: Any, what: str) -> Any:
@@ -244,3 +261,141 @@ def impute_annotated_classes(
                 imputed.add(c)
         out.append((room_type, presence))
     return out, sorted(imputed)
+
+
+def house_openings(
+    house: str | os.PathLike[str] | Mapping[str, Any],
+) -> list[tuple[str, frozenset[str]]]:
+    """The rooms of one ProcTHOR house with the openings of their walls, as classes.
+
+    A room holds :data:`ENTRANCE` if one of the house's exterior doors (a door whose
+    ``wall0`` or ``wall1`` is a ``wall|exterior|...`` wall) opens into it, and :data:`WINDOW`
+    if one of the house's ``windows[]`` is in one of its walls. A door or window names its
+    rooms in ``room0`` and ``room1`` (the same room for an exterior one).
+
+    Returns
+    -------
+    list of (str, frozenset of str)
+        One pair per room, in the house's room order (as :func:`house_rooms`).
+
+    Examples
+    --------
+    >>> house = {"rooms": [{"id": "room|1", "roomType": "LivingRoom"},
+    ...                    {"id": "room|2", "roomType": "Bathroom"}],
+    ...          "doors": [{"room0": "room|1", "room1": "room|1", "wall0": "wall|1|0|0|1|0",
+    ...                     "wall1": "wall|exterior|0|0|1|0"},
+    ...                    {"room0": "room|1", "room1": "room|2", "wall0": "wall|1|1|0|1|1",
+    ...                     "wall1": "wall|2|1|0|1|1"}],
+    ...          "windows": [{"room0": "room|1", "room1": "room|1"}]}
+    >>> [(rt, sorted(c)) for rt, c in house_openings(house)]
+    [('LivingRoom', ['Entrance', 'Window']), ('Bathroom', [])]
+    """
+    data = _load(house, "house")
+    rooms = data.get("rooms") or []
+    index = {r.get("id"): i for i, r in enumerate(rooms)}
+    found: list[set[str]] = [set() for _ in rooms]
+    for door in data.get("doors") or []:
+        walls = f"{door.get('wall0', '')} {door.get('wall1', '')}"
+        if "wall|exterior|" not in walls:
+            continue
+        for key in ("room0", "room1"):
+            k = index.get(door.get(key))
+            if k is not None:
+                found[k].add(ENTRANCE)
+    for window in data.get("windows") or []:
+        for key in ("room0", "room1"):
+            k = index.get(window.get(key))
+            if k is not None:
+                found[k].add(WINDOW)
+    return [(str(r["roomType"]), frozenset(s)) for r, s in zip(rooms, found)]
+
+
+def group_counts(
+    rooms: Sequence[tuple[str, Iterable[str] | Mapping[str, float]]],
+    groups: Mapping[str, Iterable[str]],
+) -> dict[str, dict[str, float]]:
+    """Expected number of rooms of each type that hold some member of each group.
+
+    Parameters
+    ----------
+    rooms : sequence of (str, set of str or mapping str -> float)
+        Rooms with their classes, or their classes' presence probabilities (as the soft
+        rooms of :func:`impute_annotated_classes`).
+    groups : mapping str -> iterable of str
+        Group name -> member classes. A room holds the group with probability
+        ``1 - prod_m (1 - p_m)`` over its members (presences independent, as imputed).
+
+    Returns
+    -------
+    dict str -> (dict str -> float)
+        Group -> {room type: expected count}, for every room type of ``rooms``, sorted.
+
+    Examples
+    --------
+    >>> rooms = [("Bedroom", {"Desk": 1.0}), ("Bedroom", {"Bed": 1.0}),
+    ...          ("Kitchen", {"DiningTable": 1.0, "SideTable": 0.5})]
+    >>> group_counts(rooms, {"Table": ["Desk", "DiningTable", "SideTable"]})
+    {'Table': {'Bedroom': 1.0, 'Kitchen': 1.0}}
+    """
+    types = sorted({rt for rt, _ in rooms})
+    out: dict[str, dict[str, float]] = {}
+    for name, members in groups.items():
+        member_list = sorted(set(members))
+        counts = dict.fromkeys(types, 0.0)
+        for room_type, classes in rooms:
+            presence = classes if isinstance(classes, Mapping) else dict.fromkeys(classes, 1.0)
+            absent = 1.0
+            for m in member_list:
+                absent *= 1.0 - float(presence.get(m, 0.0))
+            counts[room_type] += 1.0 - absent
+        out[name] = counts
+    return out
+
+
+def annotation_counts(
+    rooms: Sequence[tuple[str, Any]],
+    annotations: Mapping[str, Mapping[str, int]],
+    frequencies: Mapping[int, float],
+    like: Mapping[str, str],
+) -> dict[str, dict[str, float]]:
+    """Expected number of rooms of each type holding a class, from an annotation row.
+
+    For a class ProcTHOR has no asset of, ``like[class]`` names the ProcTHOR type whose
+    row of ``placement-annotations.json`` it takes. As for :func:`impute_annotated_classes`,
+    a room of a type annotated ``a >= 1`` holds the class with probability
+    ``frequencies[a]``, so the count is ``n_k * frequencies[a]`` for the ``n_k`` rooms of
+    type k; ``a = 0`` and room types without annotations count 0.
+
+    Returns
+    -------
+    dict str -> (dict str -> float)
+        Class -> {room type: expected count}, for every room type of ``rooms``, sorted.
+
+    Raises
+    ------
+    ValueError
+        If a ``like`` type has no annotation.
+
+    Examples
+    --------
+    >>> rooms = [("Bathroom", {"Toilet"}), ("Bathroom", set()), ("Kitchen", {"Fridge"})]
+    >>> annotation_counts(rooms, {"Bathroom": {"ShowerCurtain": 2}, "Kitchen": {"ShowerCurtain": 0}},
+    ...                   {1: 0.25, 2: 0.5}, {"Bathtub": "ShowerCurtain"})
+    {'Bathtub': {'Bathroom': 1.0, 'Kitchen': 0.0}}
+    """
+    n_rooms: dict[str, int] = {}
+    for room_type, _ in rooms:
+        n_rooms[room_type] = n_rooms.get(room_type, 0) + 1
+    known = {c for column in annotations.values() for c in column}
+    out: dict[str, dict[str, float]] = {}
+    for name, ref in like.items():
+        if ref not in known:
+            raise ValueError(
+                f"like[{name!r}] must be an annotated ProcTHOR type, got {ref!r}"
+            )
+        counts = {}
+        for room_type in sorted(n_rooms):
+            value = (annotations.get(room_type) or {}).get(ref, 0)
+            counts[room_type] = n_rooms[room_type] * float(frequencies[value]) if value >= 1 else 0.0
+        out[name] = counts
+    return out

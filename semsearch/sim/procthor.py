@@ -43,16 +43,31 @@ from typing import Any
 
 import numpy as np
 
-from semsearch._validation import _short, check_finite_scalar, check_positive
+from semsearch._io import in_file, missing_file, parse_json
+from semsearch._validation import (
+    _short,
+    bounded_repr,
+    check_finite_number,
+    check_finite_scalar,
+    check_json_label,
+    check_json_list,
+    check_json_mapping,
+    check_positive,
+)
 from semsearch.sim.world import (
     DEFAULT_OBJECT_SIZE,
+    MAX_WORLD_ITEMS,
     World,
     _RawObject,
     assemble_world,
     grid_geometry,
 )
 
-__all__ = ["asset_table", "load_procthor"]
+__all__ = ["MAX_CHILD_DEPTH", "asset_table", "load_procthor"]
+
+#: Deepest nesting of ``children`` a house may have (objects on objects on ...; ProcTHOR's
+#: houses nest two or three levels).
+MAX_CHILD_DEPTH = 32
 
 _DATA = Path(__file__).resolve().parent / "data" / "procthor_assets.json"
 
@@ -83,16 +98,16 @@ def _load_house(source: Any) -> tuple[dict[str, Any], str]:
     if isinstance(source, (str, os.PathLike)):
         p = Path(source)
         if not p.is_file():
-            raise ValueError(f"source must be a ProcTHOR house JSON file, got missing path {str(p)!r}")
-        try:
-            with open(p, encoding="utf-8") as fh:
-                data = json.load(fh)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"source {str(p)!r} is not valid JSON: {exc}") from exc
+            err = missing_file("source", p)
+            err.args = (f"source must be a ProcTHOR house JSON file, got missing path {str(p)!r}",)
+            raise err
+        data = parse_json(p.read_bytes(), f"source {str(p)!r}")
         name = p.stem
+        where = f"house {str(p)!r}"
     elif isinstance(source, Mapping):
         data = dict(source)
-        name = str(data.get("id") or data.get("name") or "procthor_house")
+        name = check_json_label("house id", data.get("id") or data.get("name"), "procthor_house")
+        where = f"house {name!r}"
     else:
         raise TypeError(f"source must be a path or a parsed house mapping, got {_short(source)}")
     if not isinstance(data, dict):
@@ -100,19 +115,23 @@ def _load_house(source: Any) -> tuple[dict[str, Any], str]:
     for key in ("rooms", "walls"):
         if not isinstance(data.get(key), list) or not data[key]:
             raise ValueError(
-                f"house {name!r} must have a non-empty list {key!r}, got {_short(data.get(key))}"
+                f"{where} must have a non-empty list {key!r}, got {bounded_repr(data.get(key))}"
+            )
+    for key in ("rooms", "walls", "doors", "objects"):
+        if isinstance(data.get(key), list) and len(data[key]) > MAX_WORLD_ITEMS:
+            raise ValueError(
+                f"{where} lists {len(data[key])} {key}, more than MAX_WORLD_ITEMS={MAX_WORLD_ITEMS} "
+                "(semsearch.sim.world)"
             )
     return data, name
 
 
-def _xz(v: Mapping[str, Any], what: str) -> tuple[float, float]:
-    try:
-        x, z = float(v["x"]), float(v["z"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{what} must have numeric 'x' and 'z', got {_short(v)}") from exc
-    if not (math.isfinite(x) and math.isfinite(z)):
-        raise ValueError(f"{what} must be finite, got {_short(v)}")
-    return x, z
+def _xz(v: Any, what: str) -> tuple[float, float]:
+    check_json_mapping(what, v)
+    for key in ("x", "z"):
+        if key not in v:
+            raise ValueError(f"{what} must have numeric 'x' and 'z', got {bounded_repr(v)}")
+    return check_finite_number(f"{what}.x", v["x"]), check_finite_number(f"{what}.z", v["z"])
 
 
 def load_procthor(
@@ -122,6 +141,8 @@ def load_procthor(
     wall_thickness: float = 0.1,
     floor_tolerance: float = 0.3,
     name: str | None = None,
+    max_cells: int | None = None,
+    max_extent: float | None = None,
 ) -> World:
     """Load a ProcTHOR house as a :class:`~semsearch.sim.world.World`.
 
@@ -138,6 +159,10 @@ def load_procthor(
         and is an obstacle.
     name : str, optional
         The world's name; default the file stem (or the mapping's ``id``).
+    max_cells, max_extent : optional
+        Largest grid [cells] and longest side [m] accepted; default
+        :data:`~semsearch.sim.world.MAX_WORLD_CELLS` and
+        :data:`~semsearch.sim.world.MAX_WORLD_EXTENT`.
 
     Returns
     -------
@@ -146,9 +171,13 @@ def load_procthor(
 
     Raises
     ------
+    MissingFileError
+        If the file does not exist (a ``FileNotFoundError``; also a ``ValueError``).
     TypeError, ValueError
-        On a missing file, invalid JSON, or a house without rooms or walls, or with
-        malformed coordinates; the message names the field.
+        On invalid JSON, a house without rooms or walls, an entry of the wrong type, a
+        missing, non-numeric or non-finite coordinate, ``children`` nested deeper than
+        :data:`MAX_CHILD_DEPTH`, or a house larger than the limits; the message names
+        the house and the field (``objects[3].children[0].position.y``).
 
     Examples
     --------
@@ -170,6 +199,20 @@ def load_procthor(
     res = check_positive("resolution", resolution, "m")
     tol = check_finite_scalar("floor_tolerance", floor_tolerance)
     house, default_name = _load_house(source)
+    where = f"house {str(source)!r}" if isinstance(source, (str, os.PathLike)) else f"house {default_name!r}"
+    with in_file(where):
+        return _build(house, name or default_name, res, tol, wall_thickness, max_cells, max_extent)
+
+
+def _build(
+    house: dict[str, Any],
+    name: str,
+    res: float,
+    tol: float,
+    wall_thickness: float,
+    max_cells: int | None,
+    max_extent: float | None,
+) -> World:
     table = _table()["assets"]
     known_types = {v[0] for v in table.values()}
 
@@ -177,40 +220,58 @@ def load_procthor(
     polygons = []
     types: dict[int, str] = {}
     for k, room in enumerate(house["rooms"]):
+        check_json_mapping(f"rooms[{k}]", room)
         poly = room.get("floorPolygon")
         if not isinstance(poly, list) or len(poly) < 3:
-            raise ValueError(f"rooms[{k}].floorPolygon must list >= 3 vertices, got {_short(poly)}")
-        polygons.append(np.array([_xz(v, f"rooms[{k}].floorPolygon vertex") for v in poly]))
-        room_index[str(room.get("id", f"room|{k}"))] = k + 1
-        types[k + 1] = str(room.get("roomType") or "Unknown")
+            raise ValueError(f"rooms[{k}].floorPolygon must list >= 3 vertices, got {bounded_repr(poly)}")
+        polygons.append(np.array([_xz(v, f"rooms[{k}].floorPolygon[{j}]") for j, v in enumerate(poly)]))
+        room_index[check_json_label(f"rooms[{k}].id", room.get("id"), f"room|{k}")] = k + 1
+        types[k + 1] = check_json_label(f"rooms[{k}].roomType", room.get("roomType"), "Unknown")
 
     walls: dict[str, np.ndarray] = {}
     empty: set[str] = set()
     for k, wall in enumerate(house["walls"]):
+        check_json_mapping(f"walls[{k}]", wall)
+        wall_id = check_json_label(f"walls[{k}].id", wall.get("id"), f"wall|{k}")
         if wall.get("empty"):
-            empty.add(str(wall.get("id", f"wall|{k}")))  # an open connection: no wall
+            empty.add(wall_id)  # an open connection: no wall
         poly = wall.get("polygon")
         if not isinstance(poly, list) or len(poly) < 2:
-            raise ValueError(f"walls[{k}].polygon must list >= 2 vertices, got {_short(poly)}")
-        base = [v for v in poly if abs(float(v.get("y", 0.0))) < 1e-6][:2]
+            raise ValueError(f"walls[{k}].polygon must list >= 2 vertices, got {bounded_repr(poly)}")
+        heights = []
+        for j, v in enumerate(poly):
+            check_json_mapping(f"walls[{k}].polygon[{j}]", v)
+            heights.append(check_finite_number(f"walls[{k}].polygon[{j}].y", v.get("y", 0.0)))
+        base = [(j, v) for j, v in enumerate(poly) if abs(heights[j]) < 1e-6][:2]
         if len(base) < 2:
-            base = poly[:2]
-        walls[str(wall.get("id", f"wall|{k}"))] = np.array(
-            [_xz(v, f"walls[{k}].polygon vertex") for v in base]
+            base = list(enumerate(poly[:2]))
+        walls[wall_id] = np.array(
+            [_xz(v, f"walls[{k}].polygon[{j}]") for j, v in base]
         )
 
     door_segments = []
-    for k, door in enumerate(house.get("doors") or []):
-        r0, r1 = door.get("room0"), door.get("room1")
-        w0, w1 = str(door.get("wall0", "")), str(door.get("wall1", ""))
+    for k, door in enumerate(check_json_list("doors", house.get("doors") or [])):
+        check_json_mapping(f"doors[{k}]", door)
+        r0 = check_json_label(f"doors[{k}].room0", door.get("room0"), "")
+        r1 = check_json_label(f"doors[{k}].room1", door.get("room1"), "")
+        w0 = check_json_label(f"doors[{k}].wall0", door.get("wall0"), "")
+        w1 = check_json_label(f"doors[{k}].wall1", door.get("wall1"), "")
         if r0 == r1 or "exterior" in w0 or "exterior" in w1:
             continue  # a door to the outside stays closed
         if w0 not in walls:
-            raise ValueError(f"doors[{k}].wall0 must name a wall of the house, got {w0!r}")
+            raise ValueError(f"doors[{k}].wall0 must name a wall of the house, got {bounded_repr(w0)}")
         hole = door.get("holePolygon")
         if not isinstance(hole, list) or len(hole) < 2:
-            raise ValueError(f"doors[{k}].holePolygon must list 2 vertices, got {_short(hole)}")
-        a0, a1 = sorted(float(v["x"]) for v in hole[:2])
+            raise ValueError(f"doors[{k}].holePolygon must list 2 vertices, got {bounded_repr(hole)}")
+        xs = []
+        for j, v in enumerate(hole[:2]):
+            check_json_mapping(f"doors[{k}].holePolygon[{j}]", v)
+            if "x" not in v:
+                raise ValueError(
+                    f"doors[{k}].holePolygon[{j}] must have a numeric 'x', got {bounded_repr(v)}"
+                )
+            xs.append(check_finite_number(f"doors[{k}].holePolygon[{j}].x", v["x"]))
+        a0, a1 = sorted(xs)
         p, q = walls[w0]
         d = q - p
         length = float(np.hypot(*d))
@@ -222,24 +283,28 @@ def load_procthor(
 
     raw: list[_RawObject] = []
 
-    def add(obj: Mapping[str, Any], parent: int, where: str) -> None:
+    def add(obj: Any, parent: int, where: str) -> list[tuple[Any, int, str]]:
+        """Append ``obj``; return its children to add (depth first, in file order)."""
+        check_json_mapping(where, obj)
         pos = obj.get("position")
         if not isinstance(pos, Mapping):
-            raise ValueError(f"{where}.position must be a mapping with x, y, z, got {_short(pos)}")
+            raise ValueError(f"{where}.position must be a mapping with x, y, z, got {bounded_repr(pos)}")
         x, z = _xz(pos, f"{where}.position")
-        y = float(pos.get("y", 0.0))
-        entry = table.get(str(obj.get("assetId", "")))
+        y = check_finite_number(f"{where}.position.y", pos.get("y", 0.0))
+        asset = check_json_label(f"{where}.assetId", obj.get("assetId"), "")
+        entry = table.get(asset)
         if entry is not None:
             cls, sx, sy, sz = entry[0], float(entry[1]), float(entry[2]), float(entry[3])
         else:
-            prefix = str(obj.get("id", "")).split("|", 1)[0]
-            cls = prefix if prefix else str(obj.get("assetId") or "Unknown")
+            prefix = check_json_label(f"{where}.id", obj.get("id"), "").split("|", 1)[0]
+            cls = prefix if prefix else (asset or "Unknown")
             if prefix not in known_types and not prefix:
                 cls = "Unknown"
             sx, sz = DEFAULT_OBJECT_SIZE
             sy = 0.0
-        rot = obj.get("rotation") or {}
-        yaw = -math.radians(float(rot.get("y", 0.0)))
+        rot = obj.get("rotation")
+        rot = {} if rot is None else check_json_mapping(f"{where}.rotation", rot)
+        yaw = -math.radians(check_finite_number(f"{where}.rotation.y", rot.get("y", 0.0)))
         bottom = y - 0.5 * sy
         index = len(raw)
         raw.append(
@@ -253,16 +318,34 @@ def load_procthor(
                 parent=parent,
             )
         )
-        for j, child in enumerate(obj.get("children") or []):
-            add(child, index, f"{where}.children[{j}]")
+        children = check_json_list(f"{where}.children", obj.get("children") or [])
+        return [(child, index, f"{where}.children[{j}]") for j, child in enumerate(children)]
 
-    for k, obj in enumerate(house.get("objects") or []):
-        add(obj, -1, f"objects[{k}]")
+    # Depth first in file order, without recursion (a hostile file may nest deeply).
+    for k, obj in enumerate(check_json_list("objects", house.get("objects") or [])):
+        stack: list[tuple[Any, int, str, int]] = [(obj, -1, f"objects[{k}]", 0)]
+        while stack:
+            item, parent, where, depth = stack.pop()
+            if depth > MAX_CHILD_DEPTH:
+                raise ValueError(
+                    f"{where} is nested {depth} levels deep in 'children', more than "
+                    f"MAX_CHILD_DEPTH={MAX_CHILD_DEPTH} (semsearch.sim.procthor)"
+                )
+            if len(raw) >= MAX_WORLD_ITEMS:
+                raise ValueError(
+                    f"the house has more than MAX_WORLD_ITEMS={MAX_WORLD_ITEMS} objects "
+                    "(semsearch.sim.world), counting children"
+                )
+            kids = add(item, parent, where)
+            stack.extend((c, i, w, depth + 1) for c, i, w in reversed(kids))
 
     pts = np.concatenate(polygons + [w for w in walls.values()])
-    origin, shape = grid_geometry(pts.min(axis=0), pts.max(axis=0), res, margin=0.25)
+    origin, shape = grid_geometry(
+        pts.min(axis=0), pts.max(axis=0), res, margin=0.25, max_cells=max_cells,
+        max_extent=max_extent, what="the house",
+    )
     return assemble_world(
-        name=name or default_name,
+        name=name,
         resolution=res,
         origin=origin,
         shape=shape,

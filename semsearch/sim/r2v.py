@@ -32,7 +32,6 @@ What becomes what (the rules of :mod:`semsearch.sim.world`):
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
@@ -42,8 +41,17 @@ from typing import Any
 import numpy as np
 from scipy import ndimage as ndi
 
-from semsearch._validation import _short, check_finite_scalar, check_positive
+from semsearch._io import in_file, missing_file, parse_json
+from semsearch._validation import (
+    _short,
+    bounded_repr,
+    check_finite_scalar,
+    check_json_label,
+    check_json_list,
+    check_positive,
+)
 from semsearch.sim.world import (
+    MAX_WORLD_ITEMS,
     World,
     _band_mask,
     _polygon_mask,
@@ -107,14 +115,11 @@ def read_r2v(path: str | os.PathLike[str]) -> Iterator[dict[str, Any]]:
     """The records of an R2V ``.jsonl`` file, one dict per non-empty line, in file order."""
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"path not found: {str(p)!r}")
-    with open(p, encoding="utf-8") as fh:
+        raise missing_file("path", p)
+    with open(p, "rb") as fh:
         for n, line in enumerate(fh, 1):
             if line.strip():
-                try:
-                    yield json.loads(line)
-                except json.JSONDecodeError as exc:
-                    raise ValueError(f"line {n} of {str(p)!r} is not valid JSON: {exc}") from exc
+                yield parse_json(line, f"line {n} of {str(p)!r}")
 
 
 def room_type(r2v_type: str) -> str:
@@ -138,16 +143,38 @@ def _camel(name: str) -> str:
     return "".join(w[:1].upper() + w[1:] for w in name.replace("-", "_").split("_") if w) or "Other"
 
 
-def _segments(value: Any, what: str) -> np.ndarray:
+def _numbers(value: Any, what: str, shape: str) -> np.ndarray:
+    """``value`` as a finite float64 array (JSON numbers only: no strings, no bools)."""
+    if isinstance(value, (str, bytes, Mapping)):
+        raise TypeError(f"record field {what!r} must be {shape}, got {bounded_repr(value)}")
     try:
-        arr = np.asarray(value, dtype=np.float64).reshape(-1, 4)
-    except (TypeError, ValueError) as exc:
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "iuf":
+            if arr.dtype.kind == "O" and arr.size and all(
+                isinstance(v, int) and not isinstance(v, bool) for v in arr.ravel()
+            ):
+                pass  # Python ints too large for int64: float64 below, checked for overflow
+            elif arr.size:
+                raise TypeError(
+                    f"record field {what!r} must be {shape} of numbers, got {bounded_repr(value)}"
+                )
+        arr = np.asarray(value, dtype=np.float64)
+    except (ValueError, OverflowError) as exc:
         raise ValueError(
-            f"record field {what!r} must be a list of [x0, y0, x1, y1], got {_short(value)}"
+            f"record field {what!r} must be {shape} of numbers, got {bounded_repr(value)}"
         ) from exc
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"record field {what!r} must be finite, got {_short(value)}")
+        raise ValueError(f"record field {what!r} must be finite, got {bounded_repr(value)}")
     return arr
+
+
+def _segments(value: Any, what: str) -> np.ndarray:
+    arr = _numbers(value, what, "a list of [x0, y0, x1, y1]")
+    if arr.size % 4:
+        raise ValueError(
+            f"record field {what!r} must be a list of [x0, y0, x1, y1], got {bounded_repr(value)}"
+        )
+    return arr.reshape(-1, 4)
 
 
 def _parallel_offset(door: np.ndarray, walls: np.ndarray, max_gap: float = 0.3) -> float:
@@ -220,6 +247,8 @@ def load_r2v(
     polygon_gap_px: float = 3.0,
     obstacles: Collection[str] = R2V_OBSTACLES,
     robot_radius: float | None = 0.18,
+    max_cells: int | None = None,
+    max_extent: float | None = None,
 ) -> World:
     """Load one R2V floor-plan record as a :class:`~semsearch.sim.world.World`.
 
@@ -240,6 +269,10 @@ def load_r2v(
     robot_radius : float or None
         Keep only what a disc robot of this radius [m] can reach (see Notes); ``None``
         keeps the plan as drawn.
+    max_cells, max_extent : optional
+        Largest grid [cells] and longest side [m] accepted; default
+        :data:`~semsearch.sim.world.MAX_WORLD_CELLS` (loading costs about 100 bytes and
+        1 microsecond per cell) and :data:`~semsearch.sim.world.MAX_WORLD_EXTENT`.
 
     Returns
     -------
@@ -249,7 +282,9 @@ def load_r2v(
     Raises
     ------
     TypeError, ValueError
-        On a record that lacks a field or has a malformed one; the message names it.
+        On a record that lacks a field or has a malformed one (the message names the
+        record's ``id`` and the field), on a plan larger than the limits, or on one
+        whose walls all have zero length.
 
     Notes
     -----
@@ -278,10 +313,27 @@ def load_r2v(
     """
     if not isinstance(record, Mapping):
         raise TypeError(f"record must be a mapping (a parsed R2V line), got {_short(record)}")
-    for key in ("walls", "rooms"):
-        if key not in record:
-            raise ValueError(f"record lacks the field {key!r}")
     res = check_positive("resolution", resolution, "m")
+    rid = record.get("id")
+    with in_file(f"R2V record {bounded_repr(rid, 80)}" if rid is not None else "R2V record"):
+        for key in ("walls", "rooms"):
+            if key not in record:
+                raise ValueError(f"record lacks the field {key!r}")
+        return _load(record, res, meters_per_px, wall_thickness, polygon_gap_px, obstacles,
+                     robot_radius, max_cells, max_extent)
+
+
+def _load(
+    record: Mapping[str, Any],
+    res: float,
+    meters_per_px: float | None,
+    wall_thickness: float,
+    polygon_gap_px: float,
+    obstacles: Collection[str],
+    robot_radius: float | None,
+    max_cells: int | None,
+    max_extent: float | None,
+) -> World:
     if meters_per_px is None:
         if "meters_per_px_estimate" not in record:
             raise ValueError("record lacks 'meters_per_px_estimate'; pass meters_per_px")
@@ -291,32 +343,59 @@ def load_r2v(
     gap = check_finite_scalar("polygon_gap_px", polygon_gap_px)
     if gap < 0.0:
         raise ValueError(f"polygon_gap_px must be >= 0 [px], got {gap!r}")
+    for key in ("walls", "doors_segments", "rooms", "objects"):
+        if isinstance(record.get(key), list) and len(record[key]) > MAX_WORLD_ITEMS:
+            raise ValueError(
+                f"record field {key!r} lists {len(record[key])} items, more than "
+                f"MAX_WORLD_ITEMS={MAX_WORLD_ITEMS} (semsearch.sim.world)"
+            )
     walls_px = _segments(record["walls"], "walls")
     if walls_px.shape[0] == 0:
         raise ValueError("record field 'walls' must not be empty")
+    if not np.any((walls_px[:, 0] != walls_px[:, 2]) | (walls_px[:, 1] != walls_px[:, 3])):
+        raise ValueError(
+            f"record field 'walls' has {walls_px.shape[0]} segment(s), all of zero length: the plan "
+            "has no walls"
+        )
     doors_px = _segments(record.get("doors_segments") or [], "doors_segments")
     px_min = float(walls_px[:, [0, 2]].min())
     py_max = float(walls_px[:, [1, 3]].max())
 
-    def to_world(px: Any) -> np.ndarray:
+    def to_world(px: Any, what: str) -> np.ndarray:
         a = np.asarray(px, dtype=np.float64).reshape(-1, 2)
-        return np.column_stack(((a[:, 0] - px_min) * scale, (py_max - a[:, 1]) * scale))
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = np.column_stack(((a[:, 0] - px_min) * scale, (py_max - a[:, 1]) * scale))
+        if not np.all(np.isfinite(out)):
+            raise ValueError(
+                f"record field {what!r} has coordinates that overflow to infinity in metres "
+                f"(scale {scale!r} m/px), got {bounded_repr(np.asarray(px).tolist())}"
+            )
+        return out
 
-    walls = to_world(walls_px.reshape(-1, 2)).reshape(-1, 2, 2)
-    doors = to_world(doors_px.reshape(-1, 2)).reshape(-1, 2, 2)
+    walls = to_world(walls_px.reshape(-1, 2), "walls").reshape(-1, 2, 2)
+    doors = to_world(doors_px.reshape(-1, 2), "doors_segments").reshape(-1, 2, 2)
     pts = walls.reshape(-1, 2)
     polygons = []
     types: dict[int, str] = {}
     index: dict[str, int] = {}
-    for k, room in enumerate(record["rooms"]):
+    for k, room in enumerate(check_json_list("record field 'rooms'", record["rooms"])):
         poly = room.get("polygon") if isinstance(room, Mapping) else None
         if not isinstance(poly, list) or len(poly) < 3:
-            raise ValueError(f"rooms[{k}].polygon must list >= 3 [x, y] vertices, got {_short(poly)}")
-        polygons.append(to_world(poly))
-        types[k + 1] = room_type(room.get("type", "other"))
-        index[str(room.get("id", k))] = k + 1
+            raise ValueError(f"rooms[{k}].polygon must list >= 3 [x, y] vertices, got {bounded_repr(poly)}")
+        vertices = _numbers(poly, f"rooms[{k}].polygon", "a list of [x, y] vertices")
+        if vertices.ndim != 2 or vertices.shape[1] != 2:
+            raise ValueError(f"rooms[{k}].polygon must list >= 3 [x, y] vertices, got {bounded_repr(poly)}")
+        polygons.append(to_world(vertices, f"rooms[{k}].polygon"))
+        rtype = room.get("type", "other")
+        if not isinstance(rtype, str):
+            raise TypeError(f"rooms[{k}].type must be a string, got {bounded_repr(rtype)}")
+        types[k + 1] = room_type(rtype)
+        index[check_json_label(f"rooms[{k}].id", room.get("id"), str(k))] = k + 1
         pts = np.concatenate([pts, polygons[-1]])
-    origin, shape = grid_geometry(pts.min(axis=0), pts.max(axis=0), res, margin=0.25)
+    origin, shape = grid_geometry(
+        pts.min(axis=0), pts.max(axis=0), res, margin=0.25, max_cells=max_cells,
+        max_extent=max_extent, what="the plan",
+    )
 
     labels = np.zeros(shape, dtype=np.int32)
     for k, poly in enumerate(polygons):
@@ -335,42 +414,52 @@ def load_r2v(
         n = np.array([-d[1], d[0]]) / length
         mid = 0.5 * (seg[0] + seg[1])
         sides = np.array([mid + probe * n, mid - probe * n])
-        col = np.floor((sides[:, 0] - origin[0]) / res).astype(int)
-        row = np.floor((sides[:, 1] - origin[1]) / res).astype(int)
+        col = np.floor((sides[:, 0] - origin[0]) / res)
+        row = np.floor((sides[:, 1] - origin[1]) / res)
         ok = (row >= 0) & (row < shape[0]) & (col >= 0) & (col < shape[1])
-        if ok.all() and inside[row, col].all():
+        if ok.all() and inside[row.astype(int), col.astype(int)].all():
             keep.append(seg)
             depths.append(_wall_half(wall_thickness, res) + res + _parallel_offset(seg, walls))
 
     block = {str(o) for o in obstacles}
     raw = []
-    for k, obj in enumerate(record.get("objects") or []):
+    for k, obj in enumerate(check_json_list("record field 'objects'", record.get("objects") or [])):
         if not isinstance(obj, Mapping) or "class" not in obj:
-            raise ValueError(f"objects[{k}] must be a mapping with a 'class', got {_short(obj)}")
-        name = str(obj["class"])
+            raise ValueError(f"objects[{k}] must be a mapping with a 'class', got {bounded_repr(obj)}")
+        name = obj["class"]
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"objects[{k}].class must be a fixture name, got {bounded_repr(name)}")
         bbox = obj.get("bbox")
         if bbox is not None:
-            b = _segments(bbox, f"objects[{k}].bbox").reshape(4)
-            corners = to_world(b.reshape(2, 2))
+            b = _segments(bbox, f"objects[{k}].bbox")
+            if b.shape[0] != 1:
+                raise ValueError(f"objects[{k}].bbox must be [x0, y0, x1, y1], got {bounded_repr(bbox)}")
+            corners = to_world(b.reshape(2, 2), f"objects[{k}].bbox")
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            centre = 0.5 * (lo + hi)
-            size = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+            with np.errstate(over="ignore"):
+                centre = 0.5 * (lo + hi)
+                size = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+            if not (np.all(np.isfinite(centre)) and np.all(np.isfinite(size))):
+                raise ValueError(f"objects[{k}].bbox overflows in metres, got {bounded_repr(bbox)}")
         elif "position" in obj:
-            centre = to_world(_segments(list(obj["position"]) * 2, f"objects[{k}].position")[0, :2])[0]
+            pos = _numbers(obj["position"], f"objects[{k}].position", "[x, y]")
+            if pos.shape != (2,):
+                raise ValueError(f"objects[{k}].position must be [x, y], got {bounded_repr(obj['position'])}")
+            centre = to_world(pos, f"objects[{k}].position")[0]
             size = (0.3, 0.3)
         else:
-            raise ValueError(f"objects[{k}] must have a 'bbox' or a 'position', got {_short(obj)}")
+            raise ValueError(f"objects[{k}] must have a 'bbox' or a 'position', got {bounded_repr(obj)}")
         raw.append(
             _RawObject(
                 cls=R2V_FIXTURE_CLASSES.get(name, name),
                 xy=(float(centre[0]), float(centre[1])),
                 size=size,
                 obstacle=name in block,
-                room=index.get(str(obj.get("room")), -1),
+                room=index.get(check_json_label(f"objects[{k}].room", obj.get("room"), "None"), -1),
             )
         )
     world = assemble_world(
-        name=str(record.get("id") or "r2v_plan"),
+        name=check_json_label("record field 'id'", record.get("id"), "r2v_plan"),
         resolution=res,
         origin=origin,
         shape=shape,

@@ -25,9 +25,9 @@ Every field is validated; a ``ValueError`` names the field and the offending val
 
 from __future__ import annotations
 
+import difflib
 import io
 import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -35,10 +35,17 @@ from typing import Any
 
 import numpy as np
 
-from semsearch._io import atomic_write
-from semsearch._validation import _short
+from semsearch._io import atomic_write, in_file, missing_file, parse_json
+from semsearch._validation import _short, bounded_repr, check_finite_number, check_json_label
 from semsearch.mapping.grid import FREE, OCCUPIED, OccupancyGrid
-from semsearch.mapping.io import load_image_map, load_map, save_map
+from semsearch.mapping.io import (
+    MAX_IMAGE_PIXELS,
+    _open_image,
+    _resolve_limit,
+    load_image_map,
+    load_map,
+    save_map,
+)
 from semsearch.sim.world import (
     DEFAULT_OBJECT_SIZE,
     Episode,
@@ -57,9 +64,12 @@ _OBJECT_KEYS = {"class", "x", "y", "size", "yaw", "height", "obstacle", "room", 
 
 
 def _num(field: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"scenario field {field} must be a finite number, got {_short(value)}")
-    return float(value)
+    try:
+        return check_finite_number(field, value)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"scenario field {field} must be a finite number, got {bounded_repr(value)}"
+        ) from None
 
 
 def _vec(field: str, value: Any, n: int) -> list[float]:
@@ -69,23 +79,25 @@ def _vec(field: str, value: Any, n: int) -> list[float]:
 
 
 def _path(base: Path, field: str, value: Any) -> Path:
-    if not isinstance(value, str) or not value:
-        raise ValueError(f"scenario field {field} must be a file name, got {_short(value)}")
+    if not isinstance(value, str) or not value or "\x00" in value:
+        raise ValueError(f"scenario field {field} must be a file name, got {bounded_repr(value)}")
     p = Path(value)
     p = p if p.is_absolute() else base / p
     if not p.is_file():
-        raise ValueError(f"scenario field {field} names a missing file: {str(p)!r}")
+        err = missing_file(f"scenario field {field}", p)
+        err.args = (f"scenario field {field} names a missing file: {str(p)!r}",)
+        raise err
     return p
 
 
-def _load_grid(base: Path, spec: Any) -> OccupancyGrid:
+def _load_grid(base: Path, spec: Any, max_pixels: int) -> OccupancyGrid:
     if not isinstance(spec, Mapping):
         raise ValueError(f"scenario field 'map' must be an object with 'yaml' or 'image', got {_short(spec)}")
     if "yaml" in spec:
         extra = set(spec) - {"yaml"}
         if extra:
             raise ValueError(f"scenario field 'map' with 'yaml' takes no other keys, got {sorted(extra)}")
-        return load_map(_path(base, "map.yaml", spec["yaml"]))
+        return load_map(_path(base, "map.yaml", spec["yaml"]), max_pixels=max_pixels)
     if "image" in spec:
         allowed = {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode"}
         extra = set(spec) - allowed
@@ -109,25 +121,22 @@ def _load_grid(base: Path, spec: Any) -> OccupancyGrid:
             negate=bool(negate),
             occupied_thresh=_num("map.occupied_thresh", spec.get("occupied_thresh", 0.65)),
             free_thresh=_num("map.free_thresh", spec.get("free_thresh", 0.196)),
-            mode=str(spec.get("mode", "trinary")),
+            mode=check_json_label("scenario field map.mode", spec.get("mode"), "trinary"),
+            max_pixels=max_pixels,
         )
     raise ValueError(f"scenario field 'map' must have 'yaml' or 'image', got keys {sorted(spec)}")
 
 
-def _load_rooms(base: Path, spec: Any, grid: OccupancyGrid) -> tuple[np.ndarray, dict[int, str]]:
+def _load_rooms(
+    base: Path, spec: Any, grid: OccupancyGrid, max_pixels: int
+) -> tuple[np.ndarray, dict[int, str]]:
     if spec is None:
         return np.zeros(grid.shape, dtype=np.int32), {}
     if not isinstance(spec, Mapping):
         raise ValueError(f"scenario field 'rooms' must be an object, got {_short(spec)}")
     if "image" in spec:
-        from PIL import Image, UnidentifiedImageError
-
         p = _path(base, "rooms.image", spec["image"])
-        try:
-            with Image.open(p) as img:
-                arr = np.asarray(img)
-        except UnidentifiedImageError as exc:
-            raise ValueError(f"scenario field rooms.image is not a readable image: {str(p)!r}") from exc
+        arr, _mode = _open_image(p, "scenario field rooms.image", max_pixels, convert=False)
         if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.integer):
             raise ValueError(
                 f"scenario field rooms.image must be a single-channel integer image, got shape "
@@ -186,13 +195,18 @@ def _load_rooms(base: Path, spec: Any, grid: OccupancyGrid) -> tuple[np.ndarray,
     raise ValueError(f"scenario field 'rooms' must have 'image' or 'polygons', got keys {sorted(spec)}")
 
 
+def _near(xy: Any) -> bool:
+    """Whether the point [m] is near enough for cell arithmetic (a cell index fits intp)."""
+    return bool(np.all(np.abs(np.asarray(xy, dtype=np.float64)) < 1e12))
+
+
 def _check_bool(field: str, value: Any) -> bool:
     if not isinstance(value, bool):
         raise ValueError(f"scenario field {field} must be true or false, got {_short(value)}")
     return value
 
 
-def load_scenario(path: str | os.PathLike[str]) -> World:
+def load_scenario(path: str | os.PathLike[str], *, max_pixels: int | None = None) -> World:
     """Load a scenario file (``docs/scenario.md``) as a :class:`~semsearch.sim.world.World`.
 
     Objects get ids 1..N in file order unless they give their own; ``room`` defaults to
@@ -200,11 +214,28 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
     their footprint marked occupied. Doors are optional and only listed (the map already
     holds the openings).
 
+    Every episode's ``target`` must be the class of an object of the scenario (else the
+    episode could never succeed; the message suggests close names).
+
+    Parameters
+    ----------
+    path : path
+        The scenario JSON file.
+    max_pixels : int, optional
+        Largest map or room image [pixels] decoded, checked from its header first;
+        default :data:`semsearch.mapping.io.MAX_IMAGE_PIXELS`.
+
     Raises
     ------
+    MissingFileError
+        If the file, or a file it names, does not exist (a ``FileNotFoundError``; also a
+        ``ValueError``).
     ValueError
-        On a missing file, invalid JSON, an unknown or missing field, or a bad value; the
-        message names the field (``objects[2].x``) and the value.
+        On invalid JSON (or JSON nested deeper than the parser's limit), an unknown or
+        missing field, or a bad value; the message names the field (``objects[2].x``)
+        and the value.
+    OSError
+        When reading fails.
 
     Examples
     --------
@@ -218,12 +249,16 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
     (True, True)
     """
     p = Path(path)
+    limit = _resolve_limit("max_pixels", max_pixels, MAX_IMAGE_PIXELS)
     if not p.is_file():
-        raise ValueError(f"path not found: {str(p)!r}")
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"scenario {str(p)!r} is not valid JSON: {exc}") from exc
+        raise missing_file("path", p)
+    doc = parse_json(p.read_bytes(), f"scenario {str(p)!r}")
+    with in_file(f"scenario {str(p)!r}"):
+        return _load(p, doc, limit)
+
+
+def _load(p: Path, doc: Any, limit: int) -> World:
+    """The body of :func:`load_scenario`: ``doc`` is the parsed file ``p``."""
     if not isinstance(doc, dict):
         raise ValueError(f"scenario {str(p)!r} must hold a JSON object, got {type(doc).__name__}")
     extra = set(doc) - _TOP_KEYS
@@ -239,8 +274,8 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
     if not isinstance(name, str) or not name:
         raise ValueError(f"scenario field 'name' must be a non-empty string, got {_short(name)}")
     base = p.parent
-    grid = _load_grid(base, doc["map"])
-    labels, types = _load_rooms(base, doc.get("rooms"), grid)
+    grid = _load_grid(base, doc["map"], limit)
+    labels, types = _load_rooms(base, doc.get("rooms"), grid, limit)
 
     raw_objects = doc.get("objects", [])
     if not isinstance(raw_objects, list):
@@ -263,7 +298,7 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
         if not isinstance(cls, str) or not cls:
             raise ValueError(f"scenario field {f}.class must be a class name, got {_short(cls)}")
         xy = (_num(f"{f}.x", o["x"]), _num(f"{f}.y", o["y"]))
-        if not grid.contains(xy)[0]:
+        if not _near(xy) or not grid.contains(xy)[0]:
             raise ValueError(f"scenario field {f} (x, y) = {xy} lies off the map")
         size = _vec(f"{f}.size", o.get("size", list(DEFAULT_OBJECT_SIZE)), 2)
         if min(size) < 0:
@@ -272,10 +307,10 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
         if height < 0:
             raise ValueError(f"scenario field {f}.height must be >= 0 [m], got {height!r}")
         oid = o.get("id", k + 1)
-        if isinstance(oid, bool) or not isinstance(oid, int):
-            raise ValueError(f"scenario field {f}.id must be an integer, got {_short(oid)}")
+        if isinstance(oid, bool) or not isinstance(oid, int) or not -(2**31) <= oid < 2**31:
+            raise ValueError(f"scenario field {f}.id must be a 32-bit integer, got {_short(oid)}")
         parent = o.get("parent", 0)
-        if isinstance(parent, bool) or not isinstance(parent, int) or parent < 0:
+        if isinstance(parent, bool) or not isinstance(parent, int) or not 0 <= parent < 2**31:
             raise ValueError(f"scenario field {f}.parent must be an integer id >= 0, got {_short(parent)}")
         room = o.get("room")
         if room is None:
@@ -321,6 +356,7 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
         raise ValueError(f"scenario field 'episodes' must be a list, got {_short(raw_eps)}")
     episodes = []
     free = data == FREE
+    present = {o.cls for o in objects}
     for k, e in enumerate(raw_eps):
         f = f"episodes[{k}]"
         if not isinstance(e, Mapping) or set(e) != {"start", "target"}:
@@ -330,7 +366,15 @@ def load_scenario(path: str | os.PathLike[str]) -> World:
         start = _vec(f"{f}.start", e["start"], 3)
         if not isinstance(e["target"], str) or not e["target"]:
             raise ValueError(f"scenario field {f}.target must be a class name, got {_short(e['target'])}")
-        rc = grid.world_to_cell(start[:2])
+        if e["target"] not in present:
+            close = difflib.get_close_matches(e["target"], sorted(present), n=3)
+            hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+            raise ValueError(
+                f"scenario field {f}.target {e['target']!r} is the class of no object of the "
+                f"scenario, so the episode could never succeed{hint} (classes present: "
+                f"{bounded_repr(sorted(present), 300)})"
+            )
+        rc = grid.world_to_cell(start[:2]) if _near(start[:2]) else np.array([[-1, -1]])
         if not grid.cell_inside(rc)[0] or not free[rc[0, 0], rc[0, 1]]:
             raise ValueError(f"scenario field {f}.start {start} must lie on a free cell of the map")
         episodes.append(Episode(start=np.array(start, dtype=np.float64), target=e["target"]))

@@ -311,6 +311,11 @@ class Simulator:
         Largest distance [m] of the declared mean from the true instance (default 1).
     visibility_range : (float, float)
         ``(d_min, d_max)`` [m] of the visibility region (default (0.1, 5.0)).
+    known_map : OccupancyGrid or None
+        Localization in a known map: the SLAM stand-in starts every episode from this
+        saved grid (same world frame, any geometry) and keeps updating it with scans, as
+        a robot that relocalizes in its saved map would (:mod:`semsearch.sim.slam`).
+        None (default): the map starts unknown.
 
     Attributes
     ----------
@@ -363,6 +368,7 @@ class Simulator:
         detector_model: DirichletDetectorModel | None = None,
         success_radius: float = 1.0,
         visibility_range: tuple[float, float] = (0.1, 5.0),
+        known_map: OccupancyGrid | None = None,
     ):
         occ = getattr(world, "occupancy", None)
         if not isinstance(occ, OccupancyGrid) or not hasattr(world, "objects"):
@@ -393,6 +399,9 @@ class Simulator:
                 f"{visibility_range!r}"
             )
         self.visibility_range = (d_min, d_max)
+        if known_map is not None and not isinstance(known_map, OccupancyGrid):
+            raise TypeError(f"known_map must be an OccupancyGrid or None, got {_short(known_map)}")
+        self.known_map = known_map
         self._fixed_start = (
             None if start_pose is None else as_float_array("start_pose", start_pose, (3,)).copy()
         )
@@ -418,7 +427,9 @@ class Simulator:
             start = self._fixed_start.copy()
         self.robot = Robot(self.world.occupancy, start, self.robot_config)
         self.start_pose = self.robot.pose.copy()
-        self.slam = SlamStandIn(self.world.occupancy, self.start_pose, self.slam_config, rng=g_slam)
+        self.slam = SlamStandIn(
+            self.world.occupancy, self.start_pose, self.slam_config, rng=g_slam, known_map=self.known_map
+        )
         self.time = 0.0
         self.steps = 0
         self.terminated = False

@@ -33,6 +33,15 @@ below ``free_threshold``, unknown between). A real SLAM would also correct the m
 loop closure; this stand-in keeps what was integrated, so pose errors blur the map as
 they would between closures. The grid has the geometry of the true map (a SLAM map of
 fixed extent).
+
+Localization in a known map (``known_map=``): a robot that keeps its map relocalizes in
+it (AMCL, or slam_toolbox's localization mode), and its SLAM publishes the saved grid
+from the first frame. The stand-in starts its log-odds from the saved grid, resampled
+onto its own geometry in the same world frame (:func:`~semsearch.mapping.merge_grids`):
+saved occupied cells at ``l_max``, saved free cells at ``l_min`` (as certain as cells seen
+many times; unknown cells at 0), and integrates the scans on top, so what has changed
+since (an object moved onto the floor, a door closed) is remapped as scans see it. The
+pose belief is the same drift-and-correction model, started at the true pose.
 """
 
 from __future__ import annotations
@@ -52,7 +61,7 @@ from semsearch._validation import (
     check_finite_scalar,
     check_positive,
 )
-from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, merge_grids
 from semsearch.mapping.raycast import integrate_scan
 
 __all__ = ["PERFECT_COV", "LogOddsMapper", "PoseDrift", "SlamConfig", "SlamStandIn"]
@@ -233,10 +242,16 @@ class LogOddsMapper:
     geometry : OccupancyGrid
         Shape, resolution and origin of the map (its values are ignored).
     config : SlamConfig
+    known_map : OccupancyGrid or None
+        A saved map in the same world frame to start from (module docstring); None:
+        start with every cell unknown.
 
     Examples
     --------
     >>> geom = OccupancyGrid(data=np.zeros((1, 10), np.int8), resolution=0.1)
+    >>> known = geom.with_data(np.array([[0, 0, 0, 0, 0, 0, 0, 1, -1, -1]], np.int8))
+    >>> LogOddsMapper(geom, SlamConfig(), known_map=known).grid().data.tolist()
+    [[0, 0, 0, 0, 0, 0, 0, 1, -1, -1]]
     >>> m = LogOddsMapper(geom, SlamConfig())
     >>> m.integrate([0.05, 0.05, 0.0], [0.0], [0.45], 2.0)
     >>> m.integrate([0.05, 0.05, 0.0], [0.0], [0.45], 2.0)
@@ -244,13 +259,23 @@ class LogOddsMapper:
     [[0, 0, 0, 0, 0, 1, -1, -1, -1, -1]]
     """
 
-    def __init__(self, geometry: OccupancyGrid, config: SlamConfig):
+    def __init__(self, geometry: OccupancyGrid, config: SlamConfig, known_map: OccupancyGrid | None = None):
         if not isinstance(geometry, OccupancyGrid):
             raise TypeError(f"geometry must be an OccupancyGrid, got {_short(geometry)}")
         self.geometry = geometry
         self.config = config
         self.logodds = np.zeros(geometry.shape, dtype=np.float32)
         self._mark = np.zeros(geometry.shape, dtype=np.int8)
+        # The tri-state map (built at the first grid()) and the boxes scans touched since.
+        self._tri: NDArray[np.int8] | None = None
+        self._dirty: list[tuple[int, int, int, int]] = []
+        if known_map is not None:
+            if not isinstance(known_map, OccupancyGrid):
+                raise TypeError(f"known_map must be an OccupancyGrid or None, got {_short(known_map)}")
+            empty = geometry.with_data(np.full(geometry.shape, UNKNOWN, np.int8))
+            saved = merge_grids(known_map, empty, extent="live").data
+            self.logodds[saved == OCCUPIED] = config.l_max
+            self.logodds[saved == FREE] = config.l_min
 
     def integrate(self, pose: ArrayLike, angles: ArrayLike, ranges: ArrayLike, max_range: float) -> None:
         """Add a scan taken at ``pose`` (the *estimated* pose): beam ``angles`` in the
@@ -267,14 +292,35 @@ class LogOddsMapper:
             self.logodds, self.geometry, p[:2], np.asarray(angles, dtype=np.float64) + p[2], r, reach,
             l_free=cfg.l_free, l_occ=cfg.l_occ, l_min=cfg.l_min, l_max=cfg.l_max, mark=self._mark,
         )
+        # The scan touched cells within ``reach`` of the pose only: the tri-state map needs
+        # updating inside that square's cells (grown by one), not over the whole grid.
+        corners = p[:2] + reach * np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]])
+        rc = self.geometry.world_to_cell(corners)
+        h, w = self.logodds.shape
+        box = (max(int(rc[:, 0].min()) - 1, 0), min(int(rc[:, 0].max()) + 2, h),
+               max(int(rc[:, 1].min()) - 1, 0), min(int(rc[:, 1].max()) + 2, w))
+        self._dirty.append(box)
 
     def grid(self) -> OccupancyGrid:
-        """The tri-state map: occupied above, free below the thresholds, unknown between."""
+        """The tri-state map: occupied above, free below the thresholds, unknown between.
+
+        Kept up to date inside the boxes the scans touched since the last call, so a frame
+        costs what its scan covers plus one copy of the grid."""
+        if self._tri is None:
+            self._tri = self._threshold(self.logodds)
+        else:
+            for r0, r1, c0, c1 in self._dirty:
+                if r0 < r1 and c0 < c1:
+                    self._tri[r0:r1, c0:c1] = self._threshold(self.logodds[r0:r1, c0:c1])
+        self._dirty.clear()
+        return self.geometry.with_data(self._tri.copy())
+
+    def _threshold(self, logodds: NDArray[np.float32]) -> NDArray[np.int8]:
         cfg = self.config
-        data = np.full(self.logodds.shape, UNKNOWN, dtype=np.int8)
-        data[self.logodds > cfg.occupied_threshold] = OCCUPIED
-        data[self.logodds < cfg.free_threshold] = FREE
-        return self.geometry.with_data(data)
+        data = np.full(logodds.shape, UNKNOWN, dtype=np.int8)
+        data[logodds > cfg.occupied_threshold] = OCCUPIED
+        data[logodds < cfg.free_threshold] = FREE
+        return data
 
 
 class SlamStandIn:
@@ -289,6 +335,9 @@ class SlamStandIn:
     config : SlamConfig, optional
     rng : numpy.random.Generator
         Source of the pose-error noise.
+    known_map : OccupancyGrid or None
+        Localization in a known map: the saved grid the map starts from (module
+        docstring); None (default): mapping from scratch.
 
     Examples
     --------
@@ -300,11 +349,11 @@ class SlamStandIn:
 
     def __init__(
         self, geometry: OccupancyGrid, true_pose: ArrayLike, config: SlamConfig | None = None,
-        *, rng: np.random.Generator,
+        *, rng: np.random.Generator, known_map: OccupancyGrid | None = None,
     ):
         self.config = SlamConfig() if config is None else config
         self.pose = PoseDrift(self.config, true_pose, rng=rng)
-        self.mapper = LogOddsMapper(geometry, self.config)
+        self.mapper = LogOddsMapper(geometry, self.config, known_map)
 
     @property
     def pose_mean(self) -> NDArray[np.float64]:

@@ -60,21 +60,46 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage as ndi
 
 from semsearch._geometry import wrap_angle
-from semsearch._io import read_npz_json, write_npz_json
+from semsearch._io import in_file, read_npz_json, write_npz_json
 from semsearch._validation import (
     _short,
     as_float_array,
+    bounded_repr,
+    check_finite_number,
     check_finite_scalar,
+    check_json_list,
+    check_json_mapping,
     check_positive,
     check_rng,
     readonly,
 )
 from semsearch.mapping.grid import FREE, OCCUPIED, OccupancyGrid
 
-__all__ = ["DEFAULT_OBJECT_SIZE", "Episode", "World", "WorldObject", "footprint_corners"]
+__all__ = [
+    "DEFAULT_OBJECT_SIZE",
+    "MAX_WORLD_CELLS",
+    "MAX_WORLD_EXTENT",
+    "MAX_WORLD_ITEMS",
+    "Episode",
+    "World",
+    "WorldObject",
+    "footprint_corners",
+]
 
 #: Footprint [m] given to an object whose size is unknown.
 DEFAULT_OBJECT_SIZE = (0.3, 0.3)
+
+#: Largest grid [cells] the world builders (ProcTHOR, R2V) rasterise: 1e7 cells, a 158 m
+#: square at 5 cm, about 1 GB and 10 s for an R2V plan (the costliest). Raise it per call
+#: with ``max_cells=``, or for every call by assigning this constant.
+MAX_WORLD_CELLS = 10_000_000
+
+#: Largest side [m] of a world the builders accept (``max_extent=``, or assign this).
+MAX_WORLD_EXTENT = 1000.0
+
+#: Most rooms, walls, doors or objects (each) a ProcTHOR house or R2V plan may list: each
+#: is rasterised in turn, so their number bounds the loading time.
+MAX_WORLD_ITEMS = 100_000
 
 FORMAT_NAME = "semsearch.World"
 FORMAT_VERSION = 1
@@ -191,12 +216,23 @@ class WorldObject:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> WorldObject:
-        """The inverse of :meth:`to_dict`."""
+        """The inverse of :meth:`to_dict`.
+
+        Raises ``TypeError`` or ``ValueError`` naming the key for a record that is not a
+        mapping, lacks ``id``, ``class``, ``x`` or ``y``, or holds a malformed value.
+        """
+        check_json_mapping("d", d)
+        missing = [k for k in ("id", "class", "x", "y") if k not in d]
+        if missing:
+            raise ValueError(f"d lacks the key(s) {missing}, got keys {sorted(map(str, d))[:12]}")
+        size = d.get("size", DEFAULT_OBJECT_SIZE)
+        if not isinstance(size, (list, tuple, np.ndarray)) or len(size) != 2:
+            raise ValueError(f"size must be [sx, sy] [m], got {bounded_repr(size)}")
         return cls(
             id=d["id"],
             cls=d["class"],
-            xy=np.array([d["x"], d["y"]], dtype=np.float64),
-            size=np.asarray(d.get("size", DEFAULT_OBJECT_SIZE), dtype=np.float64),
+            xy=np.array([check_finite_number("x", d["x"]), check_finite_number("y", d["y"])]),
+            size=np.array([check_finite_number(f"size[{i}]", v) for i, v in enumerate(size)]),
             yaw=d.get("yaw", 0.0),
             room_id=d.get("room", 0),
             height=d.get("height", 0.0),
@@ -363,11 +399,11 @@ class World:
         return load_procthor(source, resolution, **kwargs)
 
     @classmethod
-    def from_scenario(cls, path: str | os.PathLike[str]) -> World:
+    def from_scenario(cls, path: str | os.PathLike[str], **kwargs: Any) -> World:
         """A scenario file; see :func:`semsearch.sim.scenario.load_scenario`."""
         from semsearch.sim.scenario import load_scenario
 
-        return load_scenario(path)
+        return load_scenario(path, **kwargs)
 
     @classmethod
     def from_r2v(cls, record: Any, resolution: float = 0.05, **kwargs: Any) -> World:
@@ -459,6 +495,131 @@ class World:
                 out[rr, cc] = o.id
         return out
 
+    # -- variants ------------------------------------------------------------------------
+    def with_objects_moved(
+        self, rng: Any, *, classes: Sequence[str], fraction: float = 1.0, robot_radius: float = 0.18
+    ) -> World:
+        """A rearranged house: objects of ``classes`` moved to another plausible room.
+
+        For tests and benchmarks of maps that outlive missions (the laptop travels). Of the
+        N objects whose class is in ``classes``, ``ceil(fraction * N)`` (at least one)
+        drawn by ``rng`` move, each to a room other than its own whose type the knowledge
+        base's placement table (ProcTHOR's annotations, the table of
+        :mod:`semsearch.sim.generate`) says may hold the class (annotation >= 1, or held
+        there at least 3 times in ProcTHOR's houses); to any other room when none does.
+        In that room the object stands on a receptacle of a type it is found on (a
+        television on a TV stand or a dresser; it becomes the receptacle's child), else
+        on a free cell where a robot of ``robot_radius`` can stand. A spot counts only if
+        some navigable cell sees the object (its true visibility region, as the simulator
+        judges success, meets :meth:`navigable_mask`); rooms and spots are tried in an
+        order drawn from ``rng``. Nothing else changes: not the occupancy, not the ids,
+        not the name.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int or None
+            Source of randomness.
+        classes : sequence of str
+            The classes to move (exact names); objects standing on the floor as obstacles
+            (``obstacle=True``: furniture whose footprint is in the occupancy) cannot move.
+        fraction : float
+            Share of those objects to move, in (0, 1].
+        robot_radius : float
+            [m], > 0.
+
+        Returns
+        -------
+        World
+
+        Raises
+        ------
+        ValueError
+            If no object has one of ``classes``, one of them is an obstacle, ``fraction``
+            is outside (0, 1], or an object has no other room with a spot seen from
+            navigable space.
+
+        Examples
+        --------
+        >>> from semsearch.sim import generate_house
+        >>> w = generate_house(0)
+        >>> m = w.with_objects_moved(np.random.default_rng(0), classes=["Television"])
+        >>> old, new = w.objects_of_class("Television")[0], m.objects_of_class("Television")[0]
+        >>> new.id == old.id, new.room_id != old.room_id, len(m.objects) == len(w.objects)
+        (True, True, True)
+        """
+        from semsearch.sim.procthor import _table
+        from semsearch.sim.simulator import visibility_region
+
+        gen = check_rng(rng)
+        if isinstance(classes, str) or not isinstance(classes, Iterable):
+            raise TypeError(f"classes must be a sequence of class names, got {_short(classes)}")
+        names = tuple(_check_name("classes[i]", c) for c in classes)
+        if not names:
+            raise ValueError("classes must name at least one class, got []")
+        if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0.0 < fraction <= 1.0:
+            raise ValueError(f"fraction must lie in (0, 1], got {fraction!r}")
+        r = check_positive("robot_radius", robot_radius, "m")
+        movers = [i for i, o in enumerate(self.objects) if o.cls in names]
+        if not movers:
+            raise ValueError(f"classes {list(names)} name no object of world {self.name!r}")
+        fixed = sorted({self.objects[i].cls for i in movers if self.objects[i].obstacle})
+        if fixed:
+            raise ValueError(
+                f"classes {fixed} are floor obstacles of world {self.name!r} (their footprint is in "
+                "the occupancy) and cannot be moved"
+            )
+        k = max(1, math.ceil(fraction * len(movers) - 1e-9))
+        chosen = sorted(int(i) for i in gen.choice(len(movers), size=k, replace=False))
+        table = _table()["types"]
+        nav = self.navigable_mask(r)
+        objs = list(self.objects)
+        for j in chosen:
+            idx = movers[j]
+            o = objs[idx]
+            entry = table.get(o.cls)
+
+            def plausible(rtype: str, entry: Any = entry) -> bool:
+                if entry is None:
+                    return True
+                return int(entry["rooms"].get(rtype, 0)) >= 1 or int(entry["observed"].get(rtype, 0)) >= 3
+
+            others = [rid for rid in self.room_types if rid != o.room_id and bool((self.rooms == rid).any())]
+            good = [rid for rid in others if plausible(self.room_types[rid])] or others
+            moved = None
+            for rid in (good[int(t)] for t in gen.permutation(len(good))):
+                moved = self._spot(o, rid, entry, nav, gen, visibility_region)
+                if moved is not None:
+                    break
+            if moved is None:
+                raise ValueError(
+                    f"object {o.id} ({o.cls}) of world {self.name!r} has no other room with a spot "
+                    "seen from navigable space"
+                )
+            objs[idx] = moved
+        return replace(self, objects=tuple(objs))
+
+    def _spot(
+        self, o: WorldObject, room: int, entry: Any, nav: NDArray[np.bool_], gen: np.random.Generator,
+        region: Any,
+    ) -> WorldObject | None:
+        """``o`` placed in ``room`` on a receptacle, else on a floor cell; None if no spot is
+        seen from navigable space (:meth:`with_objects_moved`)."""
+        on = set(entry["on"]) if entry is not None else set()
+        hosts = [p for p in self.objects if p.obstacle and p.room_id == room and p.cls in on]
+        tries: list[WorldObject] = []
+        for t in gen.permutation(len(hosts)):
+            p = hosts[int(t)]
+            tries.append(replace(o, xy=p.xy.copy(), room_id=room, parent=p.id, height=max(o.height, 0.5)))
+        cells = np.argwhere(nav & (self.rooms == room))
+        if cells.size:
+            for t in gen.choice(len(cells), size=min(20, len(cells)), replace=False):
+                xy = self.occupancy.cell_to_world(cells[int(t)][None, :])[0]
+                tries.append(replace(o, xy=xy, room_id=room, parent=0, height=0.0))
+        for cand in tries:
+            if (region(self, cand) & nav).any():
+                return cand
+        return None
+
     # -- files ---------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the world to ``path``, one ``.npz`` archive, atomically (no pickle).
@@ -484,13 +645,27 @@ class World:
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> World:
+    def load(cls, path: str | os.PathLike[str], *, max_cells: int | None = None) -> World:
         """Read a world written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : path
+            The ``.npz`` file.
+        max_cells : int, optional
+            Largest grid [cells] read, checked from the array headers before anything is
+            allocated; default :data:`semsearch.mapping.io.MAX_GRID_CELLS`.
 
         Raises
         ------
-        ValueError
-            If the file is missing, not such an archive, or of another format or version.
+        MissingFileError
+            If the file does not exist (a ``FileNotFoundError``; also a ``ValueError``).
+        ValueError, TypeError
+            If it is not such an archive (truncated, corrupt, pickled), of another format
+            or version, too large, or holds malformed fields; the message names the file
+            and the field.
+        OSError
+            When reading fails.
 
         Examples
         --------
@@ -503,25 +678,73 @@ class World:
         >>> bool((v.occupancy.data == w.occupancy.data).all()), v.objects == w.objects
         (True, True)
         """
+        from semsearch.mapping import io as map_io
+
+        limit = map_io._resolve_limit("max_cells", max_cells, map_io.MAX_GRID_CELLS)
+
+        def check(name: str, shape: tuple[int, ...], dtype: np.dtype[Any]) -> None:
+            if name == "doors":
+                if len(shape) != 3 or shape[1:] != (2, 2) or shape[0] > MAX_WORLD_ITEMS:
+                    raise ValueError(
+                        f"array 'doors' must have shape (N, 2, 2) with N <= {MAX_WORLD_ITEMS}, "
+                        f"got {shape}"
+                    )
+                return
+            if len(shape) != 2:
+                raise ValueError(f"array {name!r} must be 2-D (H, W), got shape {shape}")
+            if shape[0] * shape[1] > limit:
+                raise ValueError(
+                    f"array {name!r} has shape {shape} = {shape[0] * shape[1]:.3g} cells, more "
+                    f"than max_cells={limit}; pass max_cells= to load it "
+                    "(default semsearch.mapping.io.MAX_GRID_CELLS)"
+                )
+
         arrays, meta = read_npz_json(
             path,
             arrays=("occupancy", "rooms", "doors"),
             format_name=FORMAT_NAME,
             version=FORMAT_VERSION,
             meta_keys=("name", "resolution", "origin", "room_types", "objects", "episodes"),
+            check_array=check,
         )
         occ, rooms, doors = arrays["occupancy"], arrays["rooms"], arrays["doors"]
-        o = meta["origin"]
-        grid = OccupancyGrid(data=occ, resolution=meta["resolution"], origin=(o[0], o[1], o[2]))
-        return cls(
-            occupancy=grid,
-            rooms=rooms,
-            room_types={int(k): v for k, v in meta["room_types"].items()},
-            objects=tuple(WorldObject.from_dict(d) for d in meta["objects"]),
-            doors=doors,
-            name=meta["name"],
-            episodes=tuple(Episode(start=e["start"], target=e["target"]) for e in meta["episodes"]),
-        )
+        with in_file(repr(str(path))):
+            o = check_json_list("meta field 'origin'", meta["origin"])
+            if len(o) != 3:
+                raise ValueError(f"meta field 'origin' must be [x, y, yaw], got {bounded_repr(o)}")
+            ox, oy, oyaw = (check_finite_number(f"meta field origin[{i}]", v) for i, v in enumerate(o))
+            res = check_finite_number("meta field 'resolution'", meta["resolution"])
+            grid = OccupancyGrid(data=occ, resolution=res, origin=(ox, oy, oyaw))
+            raw_types = check_json_mapping("meta field 'room_types'", meta["room_types"])
+            room_types = {}
+            for k, v in raw_types.items():
+                try:
+                    room_types[int(k)] = v
+                except ValueError:
+                    raise ValueError(
+                        f"meta field 'room_types' keys must be integer room labels, got {bounded_repr(k)}"
+                    ) from None
+            objects = []
+            for i, d in enumerate(check_json_list("meta field 'objects'", meta["objects"])):
+                with in_file(f"meta field objects[{i}]"):
+                    objects.append(WorldObject.from_dict(check_json_mapping("object", d)))
+            episodes = []
+            for i, e in enumerate(check_json_list("meta field 'episodes'", meta["episodes"])):
+                with in_file(f"meta field episodes[{i}]"):
+                    e = check_json_mapping("episode", e)
+                    for key in ("start", "target"):
+                        if key not in e:
+                            raise ValueError(f"lacks the key {key!r}, got keys {sorted(e)[:10]}")
+                    episodes.append(Episode(start=e["start"], target=e["target"]))
+            return cls(
+                occupancy=grid,
+                rooms=rooms,
+                room_types=room_types,
+                objects=tuple(objects),
+                doors=doors,
+                name=meta["name"],
+                episodes=tuple(episodes),
+            )
 
 
 # -- rasterisation (shared by the loaders and the generator) -------------------------------
@@ -821,23 +1044,61 @@ def _on_footprint(o: WorldObject, objs: Sequence[WorldObject], grid: OccupancyGr
 
 
 def grid_geometry(
-    lo: ArrayLike, hi: ArrayLike, resolution: float, margin: float = 0.25
+    lo: ArrayLike,
+    hi: ArrayLike,
+    resolution: float,
+    margin: float = 0.25,
+    *,
+    max_cells: int | None = None,
+    max_extent: float | None = None,
+    what: str = "world",
 ) -> tuple[tuple[float, float], tuple[int, int]]:
     """Origin (x, y) [m] and shape (H, W) of a grid covering the box [lo, hi] with a margin.
 
     The origin is snapped to a multiple of the resolution, so that round coordinates
     fall on cell boundaries.
+
+    Raises
+    ------
+    ValueError
+        Naming ``what`` and the limit, when the box is not finite, a side is longer than
+        ``max_extent`` [m] (default :data:`MAX_WORLD_EXTENT`) or the grid would have more
+        than ``max_cells`` cells (default :data:`MAX_WORLD_CELLS`).
     """
     res = check_positive("resolution", resolution, "m")
-    lo_a = np.asarray(lo, dtype=np.float64) - margin
-    hi_a = np.asarray(hi, dtype=np.float64) + margin
+    cells_limit = MAX_WORLD_CELLS if max_cells is None else max_cells
+    if isinstance(cells_limit, bool) or not isinstance(cells_limit, (int, np.integer)) or cells_limit < 1:
+        raise ValueError(f"max_cells must be an int >= 1, got {bounded_repr(cells_limit)}")
+    extent_limit = check_positive("max_extent", MAX_WORLD_EXTENT if max_extent is None else max_extent, "m")
+    with np.errstate(over="ignore", invalid="ignore"):
+        lo_a = np.asarray(lo, dtype=np.float64) - margin
+        hi_a = np.asarray(hi, dtype=np.float64) + margin
+        span = hi_a - lo_a
+    if not (np.all(np.isfinite(lo_a)) and np.all(np.isfinite(hi_a)) and np.all(np.isfinite(span))):
+        raise ValueError(
+            f"{what} spans [{lo_a.tolist()}, {hi_a.tolist()}] [m], which is not finite "
+            "(coordinates too large)"
+        )
+    if float(span.max()) > extent_limit:
+        raise ValueError(
+            f"{what} spans {span[0]:.4g} x {span[1]:.4g} m, more than max_extent={extent_limit!r} m; "
+            "pass max_extent= to load it (default semsearch.sim.world.MAX_WORLD_EXTENT)"
+        )
+    with np.errstate(over="ignore"):
+        est = np.abs(np.concatenate([lo_a, hi_a, span])) / res
+    if not np.all(est < 2.0**52):
+        raise ValueError(
+            f"{what} spans [{lo_a.tolist()}, {hi_a.tolist()}] [m]: too far from the origin, or too "
+            f"many cells, for resolution={resolution!r} m"
+        )
     ox = math.floor(lo_a[0] / res) * res
     oy = math.floor(lo_a[1] / res) * res
     w = math.ceil((hi_a[0] - ox) / res)
     h = math.ceil((hi_a[1] - oy) / res)
-    if h * w > 40_000_000:
+    if h * w > cells_limit:
         raise ValueError(
-            f"resolution={resolution!r} m gives a grid of {h}x{w} cells for a "
-            f"{hi_a[0] - lo_a[0]:.1f} x {hi_a[1] - lo_a[1]:.1f} m world; expected at most 4e7 cells"
+            f"resolution={resolution!r} m gives {what} a grid of {h} x {w} = {h * w:.3g} cells for "
+            f"{span[0]:.1f} x {span[1]:.1f} m, more than max_cells={int(cells_limit)}; pass max_cells= "
+            "(or a coarser resolution) to load it (default semsearch.sim.world.MAX_WORLD_CELLS)"
         )
     return (ox, oy), (h, w)

@@ -279,3 +279,21 @@ def test_visibility_reward_is_the_probability_of_being_in_the_region():
     np.testing.assert_allclose(r, gaussian_reward(region.astype(float), cov, 0.05), atol=1e-15)
     with pytest.raises(TypeError, match="region must be a bool mask"):
         visibility_reward(region.astype(int), kernel)
+
+
+@pytest.mark.parametrize("side", [9, 65, 151])
+def test_rank_one_factors_rebuild_a_separable_kernel_and_refuse_a_correlated_one(side):
+    """Both paths of the separability test (an SVD up to 64 cells a side, the peak's row and
+    column above): an axis-aligned Gaussian factors into its outer product, a correlated one
+    does not factor."""
+    from semsearch.planning.rewards import _rank_one_factors
+
+    res = 0.05
+    sigma = (side // 2) * res / 3.0
+    k = position_kernel(np.diag([sigma**2, (0.5 * sigma) ** 2]), res)
+    factors = _rank_one_factors(k)
+    assert factors is not None
+    col, row = factors
+    assert np.allclose(np.outer(col, row), k, rtol=0.0, atol=1e-12 * k.max())
+    corr = position_kernel(np.array([[sigma**2, 0.8 * sigma**2], [0.8 * sigma**2, sigma**2]]), res)
+    assert _rank_one_factors(corr) is None

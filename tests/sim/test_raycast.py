@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from semsearch.mapping import OccupancyGrid, load_image_map
@@ -171,9 +171,13 @@ def test_line_of_sight_hypothesis(grid, data):
     def point():
         u = data.draw(st.floats(-1.0, w + 1.0)) * res
         v = data.draw(st.floats(-1.0, h + 1.0)) * res
-        return np.array([ox + c * u - s * v, oy + s * u + c * v])
+        return (u, v), np.array([ox + c * u - s * v, oy + s * u + c * v])
 
-    a, b = point(), point()
+    (ua, va), a = point()
+    (ub, vb), b = point()
+    # A segment that runs exactly along the grid's edge is in or out of the grid by the
+    # last bit of the rotation (the sampled oracle rotates its points back): no answer.
+    assume(not (ua == ub and ua in (0.0, w * res)) and not (va == vb and va in (0.0, h * res)))
     for block_unknown in (False, True):
         fast = line_of_sight(grid, a, b, block_unknown=block_unknown)
         if fast:  # a clear segment has no blocking sample anywhere along it

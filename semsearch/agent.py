@@ -54,8 +54,16 @@ Decided here where the paper is silent:
   ProcTHOR houses these duplicates were most of the false declarations (20 of 102
   searches in session 2, none of 250 after).
 - **Determinism.** The solver's budget per cycle is a number of LRTDP trials
-  (``max_trials``), not wall time, so the same observations give the same commands.
-  ``plan_time_budget`` adds a wall-clock cap for real robots (at the price of determinism).
+  (``max_trials``), not wall time, so in lock-step mode (``AgentConfig.synchronous``) the
+  same observations give the same commands. ``plan_time_budget`` adds a wall-clock cap for
+  real robots (at the price of determinism).
+- **A bounded step.** By default a replan runs in a background thread on a copy of the
+  agent's state, and :meth:`SearchAgent.step` waits for it at most
+  ``AgentConfig.step_budget``; the robot follows its previous plan until the new one is
+  adopted (``docs/method.md`` section 7 says how the two threads' changes are merged).
+- **Faults.** An observation older than the last is refused; FAILED is said only while the
+  pose lies in the map's known free space; a robot whose position belief is wider than
+  ``lost_sigma`` declares nothing.
 """
 
 from __future__ import annotations

@@ -175,9 +175,15 @@ def test_line_of_sight_hypothesis(grid, data):
 
     (ua, va), a = point()
     (ub, vb), b = point()
-    # A segment that runs exactly along the grid's edge is in or out of the grid by the
-    # last bit of the rotation (the sampled oracle rotates its points back): no answer.
-    assume(not (ua == ub and ua in (0.0, w * res)) and not (va == vb and va in (0.0, h * res)))
+    # A segment that runs along the grid's edge (to within rounding) is in or out of the
+    # grid by the last bit of the rotation (the sampled oracle rotates its points back).
+    tol = 1e-9 * res
+
+    def along(p, q, edge):
+        return abs(p - edge) <= tol and abs(q - edge) <= tol
+
+    assume(not any(along(ua, ub, e) for e in (0.0, w * res)))
+    assume(not any(along(va, vb, e) for e in (0.0, h * res)))
     for block_unknown in (False, True):
         fast = line_of_sight(grid, a, b, block_unknown=block_unknown)
         if fast:  # a clear segment has no blocking sample anywhere along it

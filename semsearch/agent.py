@@ -37,22 +37,17 @@ Decided here where the paper is silent:
 - **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
   from there (an opening the sensor cannot see through) is marked exhausted and dropped.
   With every frontier exhausted and no candidate left, the mission ends FAILED.
-- **Confirmation before declaring.** A class belief above 1 - epsilon is not enough: the
-  object must also have been detected in ``confirm_hits`` frames in which it was a
-  candidate in view, and in at least ``confirm_rate`` of those frames (M-of-N
-  confirmation, as trackers confirm tracks). Where objects crowd (five small things on a
-  side table), a detector's rare confused detection can start a duplicate whose class is
-  the wrong one; the class-aware association then feeds it the confused detections of its
-  neighbour (a selection effect), and a few make it certain. Such a duplicate sits where
-  the real object is, often in cells the map shows occupied (a painting on a wall, a cup
-  on a table), so "in view" cannot rest on the map's line of sight alone: a frame counts
-  as a miss also when the candidate was detected twice in the last ``hit_memory`` and the
-  frame detects an object within ``neighbour_radius`` of it but not it, or the robot
-  stands where it last detected it. A candidate missed far more often than detected is
-  set aside (``rejected_objects``) after ``reject_misses`` misses; one never detected in
-  this mission (an earlier map's object) only for ``unreachable_retry``. In the shared
-  ProcTHOR houses these duplicates were most of the false declarations (20 of 102
-  searches in session 2, none of 250 after).
+- **Existence before declaring.** Each object carries a probability that it exists,
+  updated every frame by a Bernoulli existence filter
+  (:class:`~semsearch.mapping.existence.ExistenceFilter`) from whether the detector reported
+  it and how likely it would have if it existed (field of view, range, line of sight,
+  ``detection_probability``), against how likely a false or confused detection lands on it
+  (``false_positive_rate``, the detector model's confusions with co-located objects). The
+  probability that object i is a target is P(exists) x p_i(c_T); an object is declared
+  when that exceeds 1 - epsilon in a frame that detects it from within
+  ``visibility_range``. A duplicate born of a neighbour's confused detections is fed at the
+  confusion rate, not at the recall, and its existence falls; a remembered object that is
+  not seen where it was loses it the same way (``docs/method.md``, "Object existence").
 - **Determinism.** The solver's budget per cycle is a number of LRTDP trials
   (``max_trials``), not wall time, so in lock-step mode (``AgentConfig.synchronous``) the
   same observations give the same commands. ``plan_time_budget`` adds a wall-clock cap for
@@ -91,17 +86,19 @@ from semsearch.mapping import (
     segment_rooms,
     track_rooms,
 )
+from semsearch.mapping.existence import ExistenceFilter, ExistenceModel
 from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers
 from semsearch.mapping.grid import merge_grids
 from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
 from semsearch.mapping.mobility import MobilityModel
-from semsearch.mapping.raycast import line_of_sight
+from semsearch.mapping.objects import init_object_position
 from semsearch.mapping.visibility import visibility_region
 from semsearch.params import SearchParams
 from semsearch.planning.goals import (
     Goal,
     MissionStatus,
     _grid_cov,
+    _target_columns,
     object_target_probabilities,
     select_goal,
 )
@@ -180,43 +177,19 @@ class AgentConfig:
     detector_fov : float
         The detector's horizontal field of view [rad] (default pi/2, the simulator's):
         with ``visibility_range`` it says when an object should be detected now.
-    confirm_hits : int
-        Declare an object only after it was detected in this many frames in which it
-        was a declaration candidate (target probability > 1 - epsilon): M-of-N track
-        confirmation. A frame in which a candidate is in view (in range, in the field of
-        view, line of sight on the map) but not detected is a miss.
-    reject_misses : int
-        A candidate that was in view but not detected this many times, and more than
-        twice as often as it was detected, is set aside (``rejected_objects``): a
-        duplicate built from a few confused detections of another object. One never
-        detected in this mission (from an earlier map) is only set aside for
-        ``unreachable_retry``: the map's line of sight is not the detector's.
-    look_timeout : float
-        A confident object that the robot has stood looking at (in its visibility region)
-        this long without confirming it is set aside too [s].
-    neighbour_radius : float
-        A candidate detected twice in the last ``hit_memory`` and well inside the
-        detector's range (1 m short of its end) and field of view (0.15 rad inside its
-        edges) is missed too in a frame that detects another object within this distance
-        of it [m] but not the candidate (0 = off).
-    confirm_rate : float
-        Declare only while the candidate was detected in at least this fraction of the
-        frames in which it was a candidate in view (hits / (hits + misses)), in [0, 1],
-        relative to ``detection_probability``.
+    detector_range : (float, float)
+        ``(d_min, d_max)`` [m] within which the detector reports objects (default 0.1-5 m,
+        the simulator's): the existence filter expects detections there.
     detection_probability : float
-        Your detector's recall: the probability that it reports an object in view in a
-        frame, in (0, 1] (default 1, the simulator's default detector). The miss rules
-        scale with it: a candidate is confirmed at a hit rate of ``confirm_rate *
-        detection_probability``, and set aside after ``reject_misses /
-        detection_probability`` misses when its hit rate is below a third of
-        ``detection_probability``. Left at 1 with a detector that misses 70 % of frames,
-        the true object is set aside and a confused one may be declared.
-    hit_memory, hit_memory_radius : float
-        An object detected twice in the last ``hit_memory`` [s], the last time from within
-        ``hit_memory_radius`` [m] of the robot's position, counts as in view (when in range
-        and in the field of view) even where the map shows no line of sight: a duplicate
-        born from another object's confused detections often sits in a wall or in
-        furniture, and is detected once in ten frames from where the robot stands.
+        The detector's recall as the agent sees it: P(an object is reported | it is in the
+        field of view and range, in line of sight on the map from the pose belief), in
+        (0, 1] (default 0.9). Below a camera's own recall, since the map's line of sight and
+        the pose belief are not the camera's. :func:`semsearch.eval.run_episode` multiplies
+        it by ``1 - miss_probability`` of a simulated detector that misses.
+    false_positive_rate : float
+        Expected false detections per frame over the field of view, >= 0 (default 0.1): with
+        the association gate's area, the probability that a false detection lands on a
+        given object.
     commitment : float
         Exploring, the reward within ``commitment_radius`` of where the last plan was
         heading is multiplied by this factor (>= 1; 1 = none), so a new plan switches to
@@ -265,14 +238,9 @@ class AgentConfig:
     exhausted_radius: float = 1.0
     stuck_time: float = 3.0
     detector_fov: float = 0.5 * math.pi
-    confirm_hits: int = 3
-    reject_misses: int = 10
-    look_timeout: float = 20.0
-    hit_memory: float = 3.0
-    hit_memory_radius: float = 0.3
-    neighbour_radius: float = 0.75
-    confirm_rate: float = 0.75
-    detection_probability: float = 1.0
+    detector_range: tuple[float, float] = (0.1, 5.0)
+    detection_probability: float = 0.9
+    false_positive_rate: float = 0.1
     commitment: float = 2.0
     commitment_radius: float = 1.0
     unreachable_retry: float = 30.0
@@ -292,7 +260,6 @@ class AgentConfig:
             ("exhausted_radius", "m"),
             ("stuck_time", "s"),
             ("detector_fov", "rad"),
-            ("look_timeout", "s"),
             ("commitment_radius", "m"),
             ("unreachable_retry", "s"),
             ("candidate_radius", "m"),
@@ -301,16 +268,14 @@ class AgentConfig:
         ):
             check_positive(name, getattr(self, name), unit)
         check_nonnegative("clearance", self.clearance, "m")
-        check_nonnegative("hit_memory", self.hit_memory, "s")
-        check_nonnegative("hit_memory_radius", self.hit_memory_radius, "m")
-        check_nonnegative("neighbour_radius", self.neighbour_radius, "m")
         if not isinstance(self.synchronous, (bool, np.bool_)):
             raise TypeError(f"synchronous must be a bool, got {_short(self.synchronous)}")
-        if not (isinstance(self.confirm_rate, (int, float)) and 0.0 <= self.confirm_rate <= 1.0):
-            raise ValueError(f"confirm_rate must lie in [0, 1], got {self.confirm_rate!r}")
         q = self.detection_probability
         if isinstance(q, bool) or not (isinstance(q, (int, float)) and 0.0 < q <= 1.0):
             raise ValueError(f"detection_probability must lie in (0, 1], got {q!r}")
+        fpr = self.false_positive_rate
+        if isinstance(fpr, bool) or not (isinstance(fpr, (int, float)) and 0.0 <= fpr < math.inf):
+            raise ValueError(f"false_positive_rate must be a finite number >= 0 [1/frame], got {fpr!r}")
         check_nonnegative("candidate_boost", self.candidate_boost)
         if not (isinstance(self.commitment, (int, float)) and math.isfinite(self.commitment)
                 and self.commitment >= 1.0):
@@ -321,7 +286,7 @@ class AgentConfig:
                 check_positive(name, getattr(self, name), unit)
         if not (0.0 < float(self.map_change_fraction) <= 1.0):
             raise ValueError(f"map_change_fraction must lie in (0, 1], got {self.map_change_fraction!r}")
-        for name in ("max_trials", "path_max_len", "confirm_hits", "reject_misses"):
+        for name in ("max_trials", "path_max_len"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
@@ -331,6 +296,14 @@ class AgentConfig:
             or self.planning_factor < 1
         ):
             raise ValueError(f"planning_factor must be None or an int >= 1, got {self.planning_factor!r}")
+        try:
+            dlo, dhi = (float(v) for v in self.detector_range)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"detector_range must be (d_min, d_max) [m], got {_short(self.detector_range)}") from None
+        if not (0.0 <= dlo < dhi < math.inf):
+            raise ValueError(
+                f"detector_range must be (d_min, d_max), 0 <= d_min < d_max, got {self.detector_range!r}")
         lo, hi = (float(v) for v in self.visibility_range)
         if not (0.0 <= lo < hi and math.isfinite(hi)):
             raise ValueError(
@@ -397,6 +370,42 @@ def _position_sigma(pose_cov: NDArray[np.float64]) -> float:
     return math.sqrt(max(half + math.hypot(0.5 * (a - d), b), 0.0))
 
 
+def _still_frontier(data: NDArray[np.int8], cells: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """(N,) bool: the (row, col) ``cells`` that are free with an unknown 8-neighbour."""
+    h, w = data.shape
+    r, c = cells[:, 0], cells[:, 1]
+    out = data[r, c] == 0
+    near = np.zeros(len(cells), dtype=bool)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                rr, cc = np.clip(r + dr, 0, h - 1), np.clip(c + dc, 0, w - 1)
+                near |= data[rr, cc] == -1
+    return np.asarray(out & near)
+
+
+def _wall_leaks(data: NDArray[np.int8], edges: Sequence[FrontierEdge]) -> NDArray[np.bool_] | None:
+    """Frontier cells that touch unknown space only through unknown cells lying against an
+    obstacle (8-neighbours of an occupied cell): the unseen thickness of a wall, or a
+    ray-casting gap in its line of hits, not a way into unexplored space. True there
+    (None when there is no edge); computed inside the edges' bounding box."""
+    if not edges:
+        return None
+    cells = np.concatenate([e.cells for e in edges])
+    h, w = data.shape
+    r0, c0 = max(0, int(cells[:, 0].min()) - 2), max(0, int(cells[:, 1].min()) - 2)
+    r1, c1 = min(h, int(cells[:, 0].max()) + 3), min(w, int(cells[:, 1].max()) + 3)
+    sub = data[r0:r1, c0:c1]
+    eight = np.ones((3, 3), dtype=bool)
+    unknown = sub == -1
+    against = ndimage.binary_dilation(sub == 1, structure=eight)
+    open_unknown = unknown & ~against
+    leads = ndimage.binary_dilation(open_unknown, structure=eight)
+    out = np.zeros(data.shape, dtype=bool)
+    out[r0:r1, c0:c1] = ~leads
+    return out
+
+
 def _disk(radius_cells: float) -> NDArray[np.bool_]:
     r = max(0, math.floor(radius_cells))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
@@ -406,7 +415,7 @@ def _disk(radius_cells: float) -> NDArray[np.bool_]:
 #: What a background replan decides, taken whole by :meth:`SearchAgent._adopt`.
 _PLAN_FIELDS = (
     "_goal", "_solution", "_mdp", "_coarse", "_path_xy", "_approach", "_plan_time", "_plan_grid",
-    "_plan_regime", "_planned", "_looking", "_heading_to",
+    "_plan_regime", "_planned", "_heading_to",
 )
 
 
@@ -415,14 +424,13 @@ class _PlanState:
     """What a replan may add to, as it was when the replan started."""
 
     unreachable: frozenset[int]
-    rejected: frozenset[int]
     blocked: Any
     invalidations: int
     seg_grid: Any
 
     @classmethod
     def of(cls, agent: SearchAgent) -> _PlanState:
-        return cls(frozenset(agent.unreachable_objects), frozenset(agent.rejected_objects), agent._blocked,
+        return cls(frozenset(agent.unreachable_objects), agent._blocked,
                    agent._invalidations, agent._seg_grid)
 
 
@@ -451,10 +459,9 @@ class SearchAgent:
         known space toward remembered objects from the first frame; exploration frontiers
         are those of what this mission's scans have swept
         (:class:`~semsearch.mapping.lifelong.MissionCoverage`). A remembered object
-        is declared only after this mission detects it again (``confirm_hits``); one whose
-        existence prior (``mobility``, from the time since it was last seen) is below 1/2
-        and that is in view but never detected is set aside for the mission: it has
-        probably moved.
+        is declared only after this mission detects it again; its existence starts at its
+        saved existence times the probability that it has not moved since it was last seen
+        (``mobility``), and falls as the robot looks at its place without detecting it.
     mobility : MobilityModel or None
         Per-class mobility rates of remembered objects; default
         :meth:`MobilityModel.default() <semsearch.mapping.mobility.MobilityModel.default>`.
@@ -517,6 +524,7 @@ class SearchAgent:
         # Fails now, not mid-mission, when the target is no class of the map.
         probe = FusedMap(grid=OccupancyGrid(data=np.zeros((1, 1), np.int8), resolution=1.0), classes=names)
         object_target_probabilities(probe, target, prior)
+        self._target_cols = _target_columns(probe, target, prior)
 
         self._track: RoomTrack | None = None
         self._seg_grid: OccupancyGrid | None = None
@@ -526,7 +534,8 @@ class SearchAgent:
         self._saved_grid = None if fused_map is None else fused_map.grid
         self._coverage = None if fused_map is None else MissionCoverage(self.config.visibility_range[1])
         self._mobility = MobilityModel.default() if mobility is None else mobility
-        #: Prior existence probability of each object of the saved map at the first frame.
+        #: Prior existence probability of each object of the saved map at the first frame
+        #: (its saved existence times the mobility model's probability that it stayed).
         self.remembered_existence: dict[int, float] = {}
         self._goal: Goal | None = None
         self._planned = False
@@ -546,14 +555,20 @@ class SearchAgent:
         #: Objects whose goal had no reachable reward, tried again after ``unreachable_retry``.
         self.unreachable_objects: set[int] = set()
         self._unreachable_at: dict[int, float] = {}
-        #: Candidates set aside because they were in view but (almost) never detected.
-        self.rejected_objects: set[int] = set()
-        self._hits: dict[int, int] = {}
-        self._looking: tuple[int, float] | None = None  # (object id, since [s])
+        # Cells swept by the range scans from within exhausted_radius, and the last goal's
+        # frontier cells among them at the last replan (grid shape, (N, 2) cells).
+        self._near = MissionCoverage(self.config.exhausted_radius)
+        self._seen_close: tuple[tuple[int, int], NDArray[np.intp]] | None = None
+        self._unreachable_known: dict[int, int] = {}  # known cells at an object's last retry
+        self._stale_out_of_reach: set[int] = set()
         self._heading_to: NDArray[np.float64] | None = None  # end of the last EXPLORE path
-        self._misses: dict[int, int] = {}
         self._seen_now: set[int] = set()
-        self._last_hit: dict[int, tuple[float, NDArray[np.float64], float]] = {}
+        cfg = self.config
+        self._existence = ExistenceFilter(
+            ExistenceModel(recall=cfg.detection_probability, false_positive_rate=cfg.false_positive_rate,
+                           fov=min(cfg.detector_fov, 2.0 * math.pi), detection_range=cfg.detector_range),
+            detector_model,
+        )
         self._now = 0.0
         self._last_time: float | None = None
         self._lost = False
@@ -629,15 +644,13 @@ class SearchAgent:
         pose_cov = np.asarray(obs.pose_cov, dtype=np.float64)
         self._pose = pose
         self._lost = _position_sigma(pose_cov) > self.config.lost_sigma
-        self._retry_unreachable(obs.time)
+        self._retry_unreachable(obs.time, grid)
         self._retry_blocked(obs.time, grid)
-        change = self._objects.update(list(obs.detections), pose, pose_cov, obs.time)
+        detections = list(obs.detections)
+        change = self._objects.update(detections, pose, pose_cov, obs.time)
         self._seen_now = {i for i in change.assignment if i >= 0}
-        for i in self._seen_now:
-            last = self._last_hit.get(i)
-            # (time, pose) of this hit, and the time of the one before it
-            self._last_hit[i] = (float(obs.time), pose.copy(), -math.inf if last is None else last[0])
         self._now = float(obs.time)
+        self._update_existence(change, detections, pose, pose_cov, grid)
         rooms = self._update_rooms(grid)
         # Checked at the boundary (the Observation, the ObjectMap, track_rooms): no whole-map
         # validation passes per frame.
@@ -656,7 +669,10 @@ class SearchAgent:
             self._collect_plan(0.0)
             if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
                 return self._stop_command()
+        if obs.scan_ranges is not None and obs.scan_angles is not None:
+            self._near.update(grid, pose, obs.scan_angles, obs.scan_ranges)
         if self._job is None and self._should_replan(obs, grid, pose):
+            self._exhaust_seen_frontiers(grid)
             if self.config.synchronous:
                 self._replan(obs, grid, pose, pose_cov)
             else:
@@ -677,7 +693,10 @@ class SearchAgent:
         if not self.remembered_existence and self._fused is not None:
             for o in self._fused.objects:
                 cls = self._objects.classes[o.most_likely_class]
-                self.remembered_existence[o.id] = self._mobility.existence(cls, float(obs.time) - o.last_seen)
+                r = o.existence * self._mobility.existence(cls, float(obs.time) - o.last_seen)
+                self.remembered_existence[o.id] = r
+                self._existence.birth(o.id, r)
+            self._objects.set_existence(self.remembered_existence)
         if self._coverage is not None and obs.scan_ranges is not None and obs.scan_angles is not None:
             self._coverage.update(grid, obs.pose_mean, obs.scan_angles, obs.scan_ranges)
         else:
@@ -714,7 +733,6 @@ class SearchAgent:
         worker._executor = None
         worker.unreachable_objects = set(self.unreachable_objects)
         worker._unreachable_at = dict(self._unreachable_at)
-        worker.rejected_objects = set(self.rejected_objects)
         worker._exhausted = None if self._exhausted is None else self._exhausted.copy()
         if self._coverage is not None:  # updated in place by this thread's scans
             worker._coverage = self._coverage.snapshot()
@@ -765,7 +783,6 @@ class SearchAgent:
         self.unreachable_objects |= added
         for oid in added:
             self._unreachable_at[oid] = worker._unreachable_at[oid]
-        self.rejected_objects |= worker.rejected_objects - before.rejected
         ex, mine = worker._exhausted, self._exhausted
         if ex is not None and mine is not None and mine.shape == ex.shape:
             ex = ex | mine
@@ -833,102 +850,68 @@ class SearchAgent:
         return self._track.labels
 
     # -- goal regime and completion --------------------------------------------------------------
-    def _check_done(self, fused: FusedMap) -> Any:
-        """The object to declare: target probability > 1 - epsilon, seen in this frame, and
-        confirmed (``confirm_hits`` detections while a candidate).
+    def _update_existence(
+        self, change: Any, detections: list[Any], pose: NDArray[np.float64], pose_cov: NDArray[np.float64],
+        grid: OccupancyGrid,
+    ) -> None:
+        """One frame of the existence filter (class docstring); writes the beliefs into the
+        object map. A lost robot cannot tell what it should see: no update then."""
+        filt = self._existence
+        for kept, removed in change.merged:
+            filt.merge(kept, removed)
+        detected: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        for det, oid in zip(detections, change.assignment):
+            if oid >= 0:
+                z = np.array([det.range, det.bearing])
+                detected[oid] = init_object_position(pose, pose_cov, z, det.meas_cov)
+        objects = self._objects.objects
+        beliefs: dict[int, float] = {}
+        if not self._lost:
+            beliefs = filt.update(objects, detected, pose, pose_cov, grid, in_view=self._in_region)
+        for oid in change.created:
+            if oid in self._objects:
+                filt.birth(oid)
+                beliefs[oid] = filt.probability(oid)
+        if change.merged:
+            filt.forget(o.id for o in self._objects.objects)
+        if beliefs:
+            self._objects.set_existence(beliefs)
 
-        Seen now means the robot stands where it detects the object (in its visibility
-        region, for a detector whose range matches ``visibility_range``); an object known
-        only from an earlier mission's map must be looked at again first. Candidates are
-        counted every frame: detected (a hit), or in view by the map but not detected (a
-        miss); one missed far more often than detected is set aside (``rejected_objects``).
-        """
+    @property
+    def existence(self) -> dict[int, float]:
+        """P(exists) of every object of the map (the existence filter's belief)."""
+        return {o.id: o.existence for o in self._objects.objects}
+
+    def _check_done(self, fused: FusedMap) -> Any:
+        """The object to declare: P(exists) x p_i(c_T) > 1 - epsilon, detected in this frame
+        from within ``visibility_range`` (the robot stands in its visibility region), the
+        pose belief not lost. An object known only from an earlier mission's map must be
+        looked at again first."""
         probs = self._probs
-        if probs.size == 0:
+        if probs.size == 0 or self._lost:
             return None
-        cfg = self.config
-        # The miss rules relative to the detector's recall q (exactly the plain rules at
-        # q = 1): rejected below a third of q, confirmed at confirm_rate * q.
-        q = cfg.detection_probability
-        found = None
-        seen_xy: NDArray[np.float64] | None = None
         for i in np.argsort(-probs, kind="stable"):
             if probs[i] <= 1.0 - self.params.epsilon:
                 break
-            if seen_xy is None:  # only when there is a candidate
-                seen_xy = np.array([o.mean for o in fused.objects if o.id in self._seen_now]).reshape(-1, 2)
             obj = fused.objects[int(i)]
-            if obj.id in self.rejected_objects:
-                continue
-            if obj.id in self._seen_now:  # a detection: in view, whatever the map says
-                self._hits[obj.id] = self._hits.get(obj.id, 0) + 1
-            elif self._in_view(obj, fused.grid, seen_xy):
-                self._misses[obj.id] = self._misses.get(obj.id, 0) + 1
-            else:
-                continue
-            hits, misses = self._hits.get(obj.id, 0), self._misses.get(obj.id, 0)
-            if misses * q >= cfg.reject_misses and misses * q > (3.0 - q) * hits:
-                if hits == 0 and self.remembered_existence.get(obj.id, 1.0) < 0.5:
-                    self.rejected_objects.add(obj.id)  # a remembered object that has probably moved
-                elif hits == 0:
-                    # Never detected in this mission (an earlier map's object): the map may
-                    # show a line of sight where there is none. Look from elsewhere later
-                    # (a remembered object keeps its misses: a few stray hits later must
-                    # not confirm it).
-                    self._set_unreachable(obj.id, self._now)
-                    if obj.id not in self.remembered_existence:
-                        self._misses[obj.id] = 0
-                else:
-                    self.rejected_objects.add(obj.id)
-                self._invalidate_plan()  # form the goal again without it
-                continue
-            seen = obj.id in self._seen_now and self._in_range(obj) and not self._lost
-            rate_ok = hits >= cfg.confirm_rate * q * (hits + misses)
-            if found is None and seen and hits >= cfg.confirm_hits and rate_ok:
-                found = (obj, float(probs[i]))
-        return found
+            if obj.id in self._seen_now and self._in_range(obj):
+                return (obj, float(probs[i]))
+        return None
 
-    def _in_view(self, obj: Any, grid: OccupancyGrid, seen_xy: NDArray[np.float64] | None = None) -> bool:
-        """Should the detector see ``obj`` now? In range and in the field of view, and
-
-        - the robot's cell is in the object's visibility region on the map, or the line to
-          a point 0.35 m short of the object is clear (an object on furniture sits in cells
-          the map shows occupied or unknown, which may empty its region); or
-        - it is being detected now and then (twice in the last ``hit_memory``), and either
-          the robot stands within ``hit_memory_radius`` of where it last detected it, or
-          this frame detects an object within ``neighbour_radius`` of it (rows ``seen_xy``)
-          well inside the detector's range and field of view.
-
-        The second clause holds for what the map cannot show, such as a duplicate that sits
-        in a wall or in furniture and takes one of its neighbour's detections in a few. It
-        asks for recent detections because one may be another object's, and a real object
-        hidden behind its neighbour (a TV behind the edge of its stand) is never detected.
-        """
-        if not self._in_range(obj):
+    def _in_region(self, obj: Any) -> bool:
+        """The robot's cell lies in the visibility region of ``obj`` on the map, for the
+        candidates the planner sends the robot to look at (p > tau): where it stands
+        looking, the existence filter must count what it does not see."""
+        fused = self._fused
+        if fused is None:
             return False
-        cfg = self.config
-        x, y, yaw = (float(v) for v in self._pose)
-        dx, dy = float(obj.mean[0]) - x, float(obj.mean[1]) - y
-        bearing = abs(_wrap(math.atan2(dy, dx) - yaw))
-        if bearing > 0.5 * cfg.detector_fov:
+        if obj.existence * float(np.sum(obj.class_probs[self._target_cols])) <= self.params.tau:
             return False
-        dist = math.hypot(dx, dy)
-        last = self._last_hit.get(obj.id)
-        if last is not None and self._now - last[2] <= cfg.hit_memory:
-            if math.hypot(x - float(last[1][0]), y - float(last[1][1])) <= cfg.hit_memory_radius:
-                return True
-            inside = dist <= cfg.visibility_range[1] - 1.0 and bearing <= 0.5 * cfg.detector_fov - 0.15
-            if inside and cfg.neighbour_radius > 0.0 and seen_xy is not None and seen_xy.shape[0]:
-                d = np.hypot(seen_xy[:, 0] - obj.mean[0], seen_xy[:, 1] - obj.mean[1])
-                if np.any(d <= cfg.neighbour_radius):
-                    return True
-        k = max(0.0, dist - 0.35) / dist if dist > 0.0 else 0.0
-        if line_of_sight(grid, (x, y), (x + k * dx, y + k * dy), block_unknown=True):
-            return True
+        grid = fused.grid
         rc = grid.world_to_cell(self._pose[:2])[0]
         if not grid.cell_inside(rc[None])[0]:
             return False
-        d_min, d_max = cfg.visibility_range
+        d_min, d_max = self.config.visibility_range
         if obj.id in self.remembered_existence:  # lifelong: as _look_again placed the robot
             return bool(remembered_visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
         return bool(visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
@@ -937,6 +920,49 @@ class SearchAgent:
         """Replan at the next step (also after a background replan that started before)."""
         self._planned = False
         self._invalidations += 1
+
+    def _exhaust_seen_frontiers(self, grid: OccupancyGrid) -> None:
+        """Frontier cells of the last goal that the range scans swept from within
+        ``exhausted_radius`` by the previous replan, and that are frontier cells still: the
+        sensor does not resolve the unknown space beyond them from where the robot went, so
+        they are marked exhausted (the rule for a frontier the robot stands at, extended to
+        those it drives past; without it the robot re-drives a corridor along a wall whose
+        far side it cannot see, back and forth)."""
+        goal, before = self._goal, self._seen_close
+        self._seen_close = None
+        if goal is None or goal.status is not MissionStatus.EXPLORE or not goal.edges:
+            return
+        cells = np.concatenate([e.cells for e in goal.edges])
+        if before is not None and before[0] == grid.shape and before[1].size:
+            old = before[1]
+            still = _still_frontier(grid.data, old)
+            if still.any():
+                mask = np.zeros(grid.shape, dtype=bool)
+                mask[old[still, 0], old[still, 1]] = True
+                self._mark_exhausted(grid, mask)
+        self._seen_close = (grid.shape, cells[self._near.swept(grid, cells)])
+
+    def _passable_cells(self, grid: OccupancyGrid) -> int:
+        """Cells of the smallest frontier edge an opening the robot fits through leaves: its
+        diameter plus clearance, at least 2."""
+        cfg = self.config
+        return max(2, math.ceil(2.0 * (cfg.robot_radius + cfg.clearance) / grid.resolution))
+
+    def _candidate_out_of_reach(self, now: float) -> bool:
+        """An object set aside as unreachable less than ``unreachable_retry`` ago whose
+        probability of being a target exceeds epsilon (once retried and set aside again,
+        it counts again only if the map is not the same: see :meth:`_retry_unreachable`)."""
+        fused = self._fused
+        if fused is None or not self.unreachable_objects or self._probs.size != len(fused.objects):
+            return False
+        retry = self.config.unreachable_retry
+        for o, p in zip(fused.objects, self._probs):
+            if o.id not in self.unreachable_objects or p <= self.params.epsilon:
+                continue
+            recent = now - self._unreachable_at.get(o.id, -math.inf) < retry
+            if recent and o.id not in self._stale_out_of_reach:
+                return True
+        return False
 
     def _set_unreachable(self, object_id: int, now: float) -> None:
         self.unreachable_objects.add(object_id)
@@ -961,28 +987,20 @@ class SearchAgent:
         else:
             self._blocked = (cells.copy(), float(now), int(np.count_nonzero(grid.data != -1)))
 
-    def _retry_unreachable(self, now: float) -> None:
+    def _retry_unreachable(self, now: float, grid: OccupancyGrid | None = None) -> None:
+        """Objects set aside as unreachable are tried again after ``unreachable_retry``. One
+        whose retry finds the map as it was (no more known cells) no longer keeps the
+        mission from ending FAILED (:meth:`_candidate_out_of_reach`)."""
         retry = self.config.unreachable_retry
+        known = -1 if grid is None else int(np.count_nonzero(grid.data != -1))
         for oid, t in list(self._unreachable_at.items()):
             if now - t >= retry:
                 del self._unreachable_at[oid]
                 self.unreachable_objects.discard(oid)
-
-    def _reject_if_stale(self, object_id: int, now: float) -> bool:
-        """Start or continue looking at ``object_id``; True (and set it aside) when the
-        robot has looked for ``look_timeout`` without confirming it."""
-        if self._looking is None or self._looking[0] != object_id:
-            self._looking = (object_id, float(now))
-            return False
-        if now - self._looking[1] < self.config.look_timeout:
-            return False
-        probs = dict(zip((o.id for o in self._fused.objects), self._probs)) if self._fused else {}
-        if probs.get(object_id, 0.0) > 1.0 - self.params.epsilon:
-            self.rejected_objects.add(object_id)
-        else:
-            self._set_unreachable(object_id, now)  # uncertain and not getting clearer
-        self._looking = None
-        return True
+                before = self._unreachable_known.get(oid)
+                if before is not None and 0 <= known <= before:
+                    self._stale_out_of_reach.add(oid)
+                self._unreachable_known[oid] = known
 
     def _in_range(self, obj: Any) -> bool:
         d_min, d_max = self.config.visibility_range
@@ -992,7 +1010,7 @@ class SearchAgent:
     def _regime(self, fused: FusedMap) -> str:
         """EXPLORE or REDUCE_UNCERTAINTY by the thresholds alone (no frontier work)."""
         probs = self._probs
-        aside = self.unreachable_objects | self.rejected_objects
+        aside = self.unreachable_objects
         keep = [k for k, o in enumerate(fused.objects) if o.id not in aside]
         best = float(probs[keep].max()) if keep else 0.0
         if best <= self.params.tau or not self.params.use_uncertainty_reduction:
@@ -1047,7 +1065,7 @@ class SearchAgent:
             return goal
         reward: NDArray[np.float64] | None = None
         for obj, p in zip(fused.objects, self._probs):
-            if p <= self.params.tau or obj.id in self.rejected_objects:
+            if p <= self.params.tau:
                 continue
             if reward is None:
                 reward = np.array(goal.reward, dtype=np.float64, copy=True)
@@ -1112,11 +1130,16 @@ class SearchAgent:
             ex = None
         if self._blocked is not None and self._blocked[0].shape == grid.shape:
             ex = self._blocked[0] if ex is None else ex | self._blocked[0]
-        if ex is None:
+        leaky = _wall_leaks(view.data, edges)
+        if ex is None and leaky is None:
             return list(edges)
         out = []
         for e in edges:
-            live = ~ex[e.cells[:, 0], e.cells[:, 1]]
+            live = np.ones(len(e.cells), dtype=bool)
+            if ex is not None:
+                live &= ~ex[e.cells[:, 0], e.cells[:, 1]]
+            if leaky is not None:
+                live &= ~leaky[e.cells[:, 0], e.cells[:, 1]]
             if live.all():
                 out.append(e)
             elif live.sum() >= min_size:
@@ -1134,7 +1157,7 @@ class SearchAgent:
     def _goal_map(self) -> FusedMap:
         fused = self._fused
         assert fused is not None
-        aside = self.unreachable_objects | self.rejected_objects
+        aside = self.unreachable_objects
         if not aside:
             return fused
         objs = tuple(o for o in fused.objects if o.id not in aside)
@@ -1197,12 +1220,26 @@ class SearchAgent:
                 self.prior,
                 self.params,
                 pose_cov,
-                visibility_range=cfg.visibility_range,
+                visibility_range=self._approach_range(grid),
                 frontier_detector=self._frontier_detector,
                 reward_builder=self._reward_builder,
             )
+            if goal.status is MissionStatus.FAILED:
+                # No frontier edge of delta cells is left; an opening the robot fits through
+                # may still be (a doorway seen edge-on leaves a short frontier). FAILED only
+                # when none of those is left either.
+                narrow = select_goal(
+                    self._goal_map(), self.target, self.prior, self.params, pose_cov,
+                    visibility_range=self._approach_range(grid),
+                    frontier_detector=lambda g, r, _d: self._frontier_detector(g, r, self._passable_cells(g)),
+                    reward_builder=self._reward_builder,
+                )
+                if narrow.status is MissionStatus.EXPLORE:
+                    goal = replace(narrow, reason=narrow.reason + " (frontiers the robot fits through)")
             self._goal = goal
-            if goal.status is MissionStatus.DONE:
+            remembered = goal.object_id in self.remembered_existence
+            reducing = goal.status is MissionStatus.REDUCE_UNCERTAINTY
+            if goal.status is MissionStatus.DONE or (reducing and remembered):
                 obj = next(o for o in self._fused.objects if o.id == goal.object_id)  # type: ignore[union-attr]
                 # Confident but not confirmed in view (a map from an earlier mission, or
                 # too few detections yet): go and look (the check above declares it).
@@ -1214,6 +1251,14 @@ class SearchAgent:
                 self._set_plan(
                     None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
                     "every frontier left is unreachable for now; looking around",
+                )
+                return
+            if goal.status is MissionStatus.FAILED and self._candidate_out_of_reach(obs.time):
+                # A likely target was set aside as out of reach a moment ago: the map may
+                # open a way to it (the first frames, a door); look around meanwhile.
+                self._set_plan(
+                    None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
+                    "a candidate is out of reach for now; looking around",
                 )
                 return
             if goal.status is MissionStatus.FAILED and not self._in_known_space(grid, pose):
@@ -1243,8 +1288,6 @@ class SearchAgent:
                 self._mark_exhausted(grid, near)
                 continue
             if at_goal:  # in the visibility region: look at the object
-                if goal.object_id is not None and self._reject_if_stale(goal.object_id, obs.time):
-                    continue
                 self._status = goal.status
                 self._set_plan(
                     goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "in the visibility region"
@@ -1277,7 +1320,6 @@ class SearchAgent:
                 continue
             states = sol.path(mdp.cells[s0], cfg.path_max_len)
             path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
-            self._looking = None  # driving, not looking
             self._heading_to = path[-1].copy() if goal.status is MissionStatus.EXPLORE and len(path) else None
             self._status = goal.status
             self._mdp = mdp
@@ -1308,14 +1350,24 @@ class SearchAgent:
         win = grid.data[max(0, rc[0] - r) : rc[0] + r + 1, max(0, rc[1] - r) : rc[1] + r + 1]
         return bool(np.any(win == 0))
 
+    def _approach_range(self, grid: OccupancyGrid) -> tuple[float, float]:
+        """The visibility region the planner sends the robot to: ``visibility_range`` with
+        its far end short by ``reach`` plus a planning cell's diagonal (the robot stops in a
+        planning cell within ``reach`` of a region cell, and must then stand in declaring
+        range)."""
+        cfg = self.config
+        d_min, d_max = cfg.visibility_range
+        factor = cfg.planning_factor or max(1, round(cfg.robot_radius / grid.resolution))
+        slack = cfg.reach + math.sqrt(2.0) * factor * grid.resolution
+        return d_min, max(0.5 * (d_min + d_max), d_max - slack)
+
     def _look_again(self, goal: Goal, obj: Any, grid: OccupancyGrid, pose_cov: NDArray[np.float64]) -> Goal:
         """REDUCE_UNCERTAINTY of a confident object that is not in view.
 
         The region reaches ``reach`` short of ``visibility_range``'s far end: the robot
         stops within ``reach`` of a region cell, and must then stand in declaring range.
         """
-        d_min, d_max = self.config.visibility_range
-        d_max = max(0.5 * (d_min + d_max), d_max - self.config.reach)
+        d_min, d_max = self._approach_range(grid)
         region = visibility_region(grid, obj.mean, d_min, d_max)
         if self._saved_grid is not None and not region.any():
             # A remembered object amid cells no mission has seen (the inside of the furniture

@@ -222,42 +222,136 @@ def _feed(agent, xy, every, frames=120, other=None):
     return cmd, frames
 
 
-def test_an_object_detected_every_frame_is_declared_after_confirm_hits(prior):
+def test_an_object_detected_every_frame_is_declared_once_it_surely_exists(prior):
+    """Born at existence 1/2, an object is declared only after the frames that follow have
+    confirmed it: never on its first frame, and on the first frame where P(exists) x p(c_T)
+    > 1 - epsilon by the agent's own beliefs."""
     agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     cmd, k = _feed(agent, (2.9, 1.0), every=1)
     assert cmd.status == "DONE" and cmd.declared is not None
     assert np.hypot(*(np.asarray(cmd.declared.mean) - (2.9, 1.0))) < 0.1
-    assert k + 1 == agent.config.confirm_hits  # confirmed on the third frame, not before
+    assert k >= 1
+    (obj,) = agent.fused_map.objects
+    assert obj.existence * obj.class_probs[CLASSES.index("Television")] > 1.0 - agent.params.epsilon
+    assert cmd.declared.class_probability == pytest.approx(
+        obj.existence * obj.class_probs[CLASSES.index("Television")])
 
 
-def test_a_duplicate_in_a_wall_detected_one_frame_in_ten_is_set_aside(prior):
-    """The map shows no line of sight to a point inside a wall, so only the recent-hit rule
-    makes the frames without a detection misses; without it, three hits in 30 frames
-    would declare the duplicate."""
+def test_a_duplicate_in_a_wall_detected_one_frame_in_ten_loses_its_existence(prior):
+    """The map shows no line of sight to a point inside a wall; but the robot stands where it
+    detected the object from, so the ray is known clear and the nine frames without a
+    detection count against it: with recall 0.9, odds x 0.1 per miss."""
     agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     cmd, _ = _feed(agent, (3.5, 1.0), every=10)
     assert cmd.status != "DONE"
-    assert [o.id for o in agent.fused_map.objects] == sorted(agent.rejected_objects)
-    # Without the recent-hit rule the frames without it are not misses.
-    far = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=AgentConfig(hit_memory=0.0, synchronous=True))
-    cmd_far, _ = _feed(far, (3.5, 1.0), every=10)
-    assert cmd_far.status == "DONE"
+    (obj,) = agent.fused_map.objects
+    assert obj.existence < 1e-3
 
 
 def test_a_duplicate_that_takes_its_neighbours_frames_is_never_declared(prior):
     """Confused detections of a sofa in furniture cells (no line of sight on the map): one
     frame in three looks like a TV. They build a TV duplicate at the sofa, detected only in
-    the frames the sofa is not; the sofa's detections are its misses."""
-    cfg = AgentConfig(hit_memory_radius=0.0, synchronous=True)  # isolate the neighbour rule (the robot drifts)
-    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=cfg)
+    the frames the sofa is not: the sofa's detections show the place in view, and the
+    duplicate's own hits are what the sofa's confusions would give."""
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     cmd, _ = _feed(agent, (3.5, 1.0), every=3, other="Sofa")
     assert cmd.status != "DONE"
-    names = {o.id: CLASSES[o.most_likely_class] for o in agent.fused_map.objects}
-    assert sorted(names.values()) == ["Sofa", "Television"]  # the duplicate exists
-    blind = SearchAgent("Television", CLASSES, prior=prior, rng=0,
-                        config=AgentConfig(hit_memory_radius=0.0, neighbour_radius=0.0, synchronous=True))
-    cmd_blind, _ = _feed(blind, (3.5, 1.0), every=3, other="Sofa")
-    assert cmd_blind.status == "DONE"  # what the rule prevents
+    names = {CLASSES[o.most_likely_class]: o for o in agent.fused_map.objects}
+    assert sorted(names) == ["Sofa", "Television"]  # the duplicate exists
+    assert names["Television"].existence < 0.05
+    assert names["Sofa"].existence > 0.95
+
+
+def _room_with_opening(width_cells, unknown_beyond=True):
+    """A closed 4 m x 4 m room (0.05 m cells) whose east wall has an opening ``width_cells``
+    wide onto unknown space (or onto a sealed one-cell unknown sliver against a wall)."""
+    from semsearch.mapping import OccupancyGrid
+
+    data = np.full((80, 120), -1, np.int8)
+    data[:, :81] = 0
+    data[[0, -1], :81] = 1
+    data[:, 0] = 1
+    data[:, 80] = 1
+    lo = 40 - width_cells // 2
+    data[lo:lo + width_cells, 80] = 0 if unknown_beyond else -1
+    if not unknown_beyond:
+        data[:, 81] = 1  # the wall's far face: the gap cells are a sliver inside the wall
+        data[:, 82:] = 0
+        data[[0, -1], 81:] = 1
+        data[:, -1] = 1
+    return OccupancyGrid(data=data, resolution=0.05)
+
+
+def _statuses(agent, grid, frames):
+    pose = np.array([1.0, 2.0, 0.0])
+    out = []
+    for k in range(frames):
+        cmd = agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6))
+        out.append(cmd.status)
+    return out
+
+
+def test_an_opening_the_robot_fits_through_is_explored_though_its_frontier_is_short(prior):
+    """A 0.6 m opening onto unknown space leaves a 12-cell frontier, under delta = 15 cells:
+    the paper's frontier set is empty, but a 0.46 m robot (with clearance) fits, so the
+    agent explores it instead of ending FAILED."""
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    assert agent.params.delta > 12
+    statuses = _statuses(agent, _room_with_opening(12), 20)
+    assert "FAILED" not in statuses
+    assert agent.goal is not None and agent.goal.status.name == "EXPLORE"
+    assert len(agent.path) > 0 and agent.path[-1][0] > 3.0  # heading for the opening
+
+
+def test_an_opening_narrower_than_the_robot_leaves_nothing_to_explore(prior):
+    """A 0.25 m gap (5 cells) is no way for the robot: with nothing else unknown in reach
+    the mission ends FAILED (after the retry of the set-aside frontier)."""
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0,
+                        config=replace(SYNC, unreachable_retry=2.0))
+    statuses = _statuses(agent, _room_with_opening(5), 60)
+    assert statuses[-1] == "FAILED"
+
+
+def test_unknown_cells_inside_a_wall_are_no_frontier(prior):
+    """Free space on both sides of a wall whose line of hits has a gap of unknown cells
+    (ray-casting aliasing): the free cells by the gap touch unknown space only through
+    cells against the wall, so there is nothing to explore and the mission ends FAILED
+    at once, where the bare frontier rule would send the robot into the wall."""
+    from semsearch.mapping import detect_frontiers
+
+    grid = _room_with_opening(20, unknown_beyond=False)
+    assert detect_frontiers(grid, None, 15)  # what the paper's rule alone sees
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    statuses = _statuses(agent, grid, 3)
+    assert statuses[-1] == "FAILED"
+
+
+def test_a_frontier_the_scans_swept_from_close_by_that_stays_is_exhausted(prior):
+    """The map's only frontier, 0.8 m ahead across a corridor's width, never resolves (the grid is fixed) although the
+    range scans sweep it from within exhausted_radius: after the replan that saw it swept
+    it is marked exhausted and the mission ends FAILED. Without scans the same robot keeps
+    exploring: it has not stood at the frontier, and nothing showed it unresolvable."""
+    from semsearch.mapping import OccupancyGrid
+
+    data = np.full((80, 120), -1, np.int8)
+    data[30:51, :61] = 0
+    data[[30, 50], :61] = 1
+    data[30:51, 0] = 1
+    grid = OccupancyGrid(data=data, resolution=0.05)  # a 1 m wide corridor, unknown beyond x = 3.05
+    pose = np.array([2.25, 2.0, 0.0])
+    angles = np.linspace(-np.pi, np.pi, 180, endpoint=False)
+
+    def run(scans):
+        agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+        out = []
+        for k in range(160):  # 16 s: three replans (replan_period 5 s)
+            kw = {"scan_angles": angles, "scan_ranges": np.full(180, np.nan)} if scans else {}
+            out.append(agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose,
+                                              pose_cov=np.eye(3) * 1e-6, **kw)).status)
+        return out
+
+    assert run(scans=True)[-1] == "FAILED"
+    assert "FAILED" not in run(scans=False)
 
 
 def test_a_frontier_out_of_reach_is_retried_before_the_mission_fails(prior):

@@ -86,10 +86,10 @@ def test_a_moved_target_is_not_declared_at_its_old_place(prior, seed):
         assert res.success, res.reason
 
 
-def test_a_remembered_object_that_has_probably_moved_is_set_aside_when_missed(prior):
+def test_a_remembered_object_that_has_probably_moved_loses_its_existence_when_missed(prior):
     """With a mobility rate that makes a day-old television probably gone (existence prior
-    exp(-2) < 1/2), looking at its old place and not seeing it sets it aside for the
-    mission; the agent never declares it."""
+    exp(-2)), looking at its old place and not seeing it drives its existence down: the
+    agent never declares it."""
     world = row_house()
     gone = world.with_objects_moved(np.random.default_rng(0), classes=["Television"])
     fused = saved_map(world, last_seen=-DAY)  # seen a day before this mission's t = 0
@@ -102,10 +102,10 @@ def test_a_remembered_object_that_has_probably_moved_is_set_aside_when_missed(pr
     while True:
         cmd = agent.step(obs)
         obs, info = sim.step(cmd)
-        if info["terminated"] or info["truncated"] or 4 in agent.rejected_objects:
+        if info["terminated"] or info["truncated"] or agent.existence[4] < 1e-3:
             break
     assert agent.remembered_existence[4] == pytest.approx(math.exp(-2.0))
-    assert 4 in agent.rejected_objects
+    assert agent.existence[4] < 1e-3
     assert cmd.declared is None or cmd.declared.object_id != 4
 
 

@@ -533,6 +533,7 @@ def _prior(combine: str) -> Any:
 def run_spec(
     spec: EpisodeSpec, record_trace: bool = True, combine: str | None = None,
     detector_alpha: float | None = None, *, on_step: Callable[..., None] | None = None,
+    detector: DetectorConfig | None = None,
 ) -> dict[str, Any]:
     """Run one episode of a sweep and return its row (JSON-friendly).
 
@@ -540,7 +541,8 @@ def run_spec(
     ``combine``); None: the agent's default prior. ``detector_alpha``: the simulated
     detector's ``true_class_alpha`` (the agent gets the matching model); None: the default.
     ``on_step``: passed on to :func:`~semsearch.eval.episodes.run_episode` (e.g. a GIF
-    recorder; it cannot change the episode).
+    recorder; it cannot change the episode). ``detector``: the simulated detector's whole
+    configuration (misses, false positives), instead of ``detector_alpha``.
     """
     world = load_world(spec.source, (spec.target,))
     start = start_pose(world, spec.source, spec.start_index, spec.target, rule=spec.start_rule)
@@ -548,7 +550,8 @@ def run_spec(
     res = run_episode(
         world, start, spec.target, spec.method, spec.seed, spec.time_budget, prior=prior,
         record_trace=record_trace,
-        detector=None if detector_alpha is None else DetectorConfig(true_class_alpha=detector_alpha),
+        detector=detector if detector is not None else (
+            None if detector_alpha is None else DetectorConfig(true_class_alpha=detector_alpha)),
         on_step=on_step,
     )
     row: dict[str, Any] = {"key": spec.key, **asdict(spec), "start": start.tolist(), **res.to_dict()}

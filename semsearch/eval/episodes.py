@@ -146,9 +146,10 @@ def run_episode(
     detector : DetectorConfig, optional
         The simulated detector (default ``DetectorConfig()``). The agent is given the
         matching model, ``DirichletDetectorModel.symmetric(n_classes,
-        detector.true_class_alpha)``, and ``AgentConfig.detection_probability = 1 -
-        detector.miss_probability`` (replacing ``config``'s; left as given for a detector
-        that never detects): a detector calibrated as the paper assumes. A lower
+        detector.true_class_alpha)``, ``AgentConfig.detection_probability`` times ``1 -
+        detector.miss_probability`` and the larger of the two false-positive rates (left as
+        given for a detector that never detects), and its field of view and range: a
+        detector calibrated as the paper assumes. A lower
         ``true_class_alpha`` is a weaker detector (the authors' is 1.1).
     on_step : callable, optional
         Called after every step as ``on_step(observation, command, agent, info)``
@@ -200,9 +201,15 @@ def run_episode(
         model = None
         if detector is not None:
             model = DirichletDetectorModel.symmetric(len(names), detector.true_class_alpha)
-            if detector.miss_probability < 1.0:  # the agent knows its detector's recall
-                recall = 1.0 - detector.miss_probability
-                config = replace(config or AgentConfig(), detection_probability=recall)
+            # The agent knows its detector: the misses multiply its recall, the false
+            # positives replace its assumed rate when there are more.
+            base = config or AgentConfig()
+            recall = base.detection_probability * (1.0 - detector.miss_probability)
+            fpr = max(base.false_positive_rate, detector.false_positive_rate)
+            if recall > 0.0:
+                config = replace(
+                    base, detection_probability=recall, false_positive_rate=fpr, detector_fov=detector.fov,
+                    detector_range=(detector.min_range, detector.max_range))
         if pace is not None and not (isinstance(pace, (int, float)) and math.isfinite(pace) and pace > 0):
             raise ValueError(f"pace must be None or a finite number > 0 [x real time], got {pace!r}")
         config = replace(config or AgentConfig(), synchronous=pace is None)

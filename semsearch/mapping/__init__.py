@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 from semsearch.mapping.detector import CONFIDENCE_FLOOR, DirichletDetectorModel, normalise_confidences
+from semsearch.mapping.existence import (
+    ExistenceFilter,
+    ExistenceModel,
+    confusion_probability,
+    existence_update,
+)
 from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, detect_frontiers_canny, frontier_mask
 from semsearch.mapping.fused import FusedMap
 from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, merge_grids
@@ -43,6 +49,8 @@ __all__ = [
     "ROOM_METHODS",
     "UNKNOWN",
     "DirichletDetectorModel",
+    "ExistenceFilter",
+    "ExistenceModel",
     "FrontierEdge",
     "FusedMap",
     "MapObject",
@@ -54,10 +62,12 @@ __all__ = [
     "RoomTrack",
     "associate",
     "cast_rays",
+    "confusion_probability",
     "default_n_rays",
     "detect_frontiers",
     "detect_frontiers_canny",
     "existence_prior",
+    "existence_update",
     "frontier_mask",
     "gt_labels_from_image",
     "init_object_position",

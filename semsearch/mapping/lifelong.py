@@ -160,6 +160,17 @@ class MissionCoverage:
         """(H, W) bool on ``grid``'s geometry: the cells swept so far."""
         return np.asarray(self._fit(grid) > 0.0)
 
+    def swept(self, grid: OccupancyGrid, cells: Any) -> NDArray[np.bool_]:
+        """(N,) bool: which of the ``(N, 2)`` (row, col) ``cells`` of ``grid`` were swept so far
+        (cells off the grid: False). Costs N, not the grid's size (unless its geometry changed)."""
+        rc = np.asarray(cells, dtype=np.intp).reshape(-1, 2)
+        arr = self._fit(grid)
+        h, w = arr.shape
+        inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
+        out = np.zeros(len(rc), dtype=bool)
+        out[inside] = arr[rc[inside, 0], rc[inside, 1]] > 0.0
+        return out
+
     def view(self, grid: OccupancyGrid) -> OccupancyGrid:
         """``grid`` with every cell this mission has not swept set unknown."""
         return grid.with_data(np.where(self.mask(grid), grid.data, np.int8(UNKNOWN)))

@@ -332,6 +332,10 @@ class MapObject:
         Number of detections fused into the object, >= 0.
     last_seen : float
         Time of the last detection [s].
+    existence : float
+        Probability that the object exists, in [0, 1] (default 1): the belief of the
+        existence filter (:mod:`semsearch.mapping.existence`); an object map without one
+        takes every object for real.
 
     Notes
     -----
@@ -354,6 +358,7 @@ class MapObject:
     room_id: int = 0
     n_observations: int = 1
     last_seen: float = 0.0
+    existence: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "id", _check_int("id", self.id, 0))
@@ -377,6 +382,7 @@ class MapObject:
             self, "n_observations", _check_int("n_observations", self.n_observations, 0)
         )
         object.__setattr__(self, "last_seen", check_finite_scalar("last_seen", self.last_seen))
+        object.__setattr__(self, "existence", check_probability("existence", self.existence))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, MapObject):
@@ -386,6 +392,7 @@ class MapObject:
             and self.room_id == other.room_id
             and self.n_observations == other.n_observations
             and self.last_seen == other.last_seen
+            and self.existence == other.existence
             and np.array_equal(self.mean, other.mean)
             and np.array_equal(self.cov, other.cov)
             and np.array_equal(self.class_probs, other.class_probs)
@@ -410,6 +417,15 @@ class MapObject:
             object.__setattr__(out, name, room_id if name == "room_id" else getattr(self, name))
         return out
 
+    def with_existence(self, existence: float) -> MapObject:
+        """A copy with ``existence`` replaced (a probability, checked by the caller)."""
+        if existence == self.existence:
+            return self
+        out = object.__new__(MapObject)
+        for name in MapObject.__slots__:
+            object.__setattr__(out, name, float(existence) if name == "existence" else getattr(self, name))
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types: ints, floats and nested lists."""
         return {
@@ -420,11 +436,13 @@ class MapObject:
             "room_id": self.room_id,
             "n_observations": self.n_observations,
             "last_seen": self.last_seen,
+            "existence": self.existence,
         }
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> MapObject:
-        """Inverse of :meth:`to_dict`; ``room_id``, ``n_observations``, ``last_seen`` optional.
+        """Inverse of :meth:`to_dict`; ``room_id``, ``n_observations``, ``last_seen``,
+        ``existence`` optional.
 
         Raises
         ------
@@ -434,7 +452,7 @@ class MapObject:
         if not isinstance(data, Mapping):
             raise TypeError(f"data must be a mapping, got {_short(data)}")
         required = {"id", "mean", "cov", "class_probs"}
-        known = required | {"room_id", "n_observations", "last_seen"}
+        known = required | {"room_id", "n_observations", "last_seen", "existence"}
         missing = sorted(required - set(data))
         if missing:
             raise ValueError(f"data is missing key(s) {missing}, got keys {sorted(data)}")
@@ -448,7 +466,7 @@ class MapObject:
 
 def _trusted_object(
     *, id: int, mean: _F, cov: _F, class_probs: _F, room_id: int = 0,
-    n_observations: int = 1, last_seen: float = 0.0,
+    n_observations: int = 1, last_seen: float = 0.0, existence: float = 1.0,
 ) -> MapObject:
     """A :class:`MapObject` from values the map computed itself (the validation was done
     at the boundary: detections, poses): what ``__post_init__`` stores, without its checks.
@@ -471,6 +489,7 @@ def _trusted_object(
     object.__setattr__(out, "room_id", int(room_id))
     object.__setattr__(out, "n_observations", int(n_observations))
     object.__setattr__(out, "last_seen", float(last_seen))
+    object.__setattr__(out, "existence", float(existence))
     return out
 
 
@@ -1105,7 +1124,7 @@ class ObjectMap:
                 probs = _class_update(self._model, np.asarray(o.class_probs), det.confidences)
                 new_objects[o.id] = _trusted_object(
                     id=o.id, mean=mean, cov=cov, class_probs=probs, room_id=o.room_id,
-                    n_observations=o.n_observations + 1, last_seen=t)
+                    n_observations=o.n_observations + 1, last_seen=t, existence=o.existence)
                 updated.append(o.id)
                 assignment.append(o.id)
             elif j == _NEW:
@@ -1188,6 +1207,7 @@ class ObjectMap:
             room_id=kept.room_id if kept.room_id else removed.room_id,
             n_observations=kept.n_observations + removed.n_observations,
             last_seen=max(kept.last_seen, removed.last_seen),
+            existence=max(kept.existence, removed.existence),
         )
 
     def assign_rooms(self, rooms: Mapping[int, int]) -> tuple[MapObject, ...]:
@@ -1223,6 +1243,32 @@ class ObjectMap:
             changed[oid] = self._objects[oid].with_room(_check_int(f"rooms[{oid!r}]", room, 0))
         self._objects.update(changed)
         return self.objects
+
+    def set_existence(self, existence: Mapping[int, float]) -> None:
+        """Set the existence probability of some objects (the existence filter's belief,
+        :class:`~semsearch.mapping.existence.ExistenceFilter`); others keep theirs.
+
+        Raises
+        ------
+        ValueError
+            If an id is not in the map or a value is not a probability; nothing is changed then.
+
+        Examples
+        --------
+        >>> o = MapObject(id=0, mean=[1.0, 0.0], cov=np.eye(2), class_probs=[1.0])
+        >>> om = ObjectMap.from_objects(("a",), [o])
+        >>> om.set_existence({0: 0.25})
+        >>> om.objects[0].existence
+        0.25
+        """
+        if not isinstance(existence, Mapping):
+            raise TypeError(f"existence must be a mapping object id -> probability, got {_short(existence)}")
+        changed = {}
+        for oid, r in existence.items():
+            if oid not in self._objects:
+                raise ValueError(f"existence names object id {oid!r}, which is not in the map")
+            changed[oid] = self._objects[oid].with_existence(check_probability(f"existence[{oid!r}]", r))
+        self._objects.update(changed)
 
 
 class _CoSeen:

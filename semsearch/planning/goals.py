@@ -186,7 +186,9 @@ def _target_columns(fused_map: FusedMap, target: str, prior: Any) -> list[int]:
 def object_target_probabilities(
     fused_map: FusedMap, target: str, prior: Any = None
 ) -> NDArray[np.float64]:
-    """``p_i(c_T)`` of every object of the map, in ``fused_map.objects`` order.
+    """``p_i(c_T)`` of every object of the map, in ``fused_map.objects`` order: the
+    probability that object i is a target, P(exists) x p_i(c_T | exists) (its
+    ``existence`` times its class probability of the target).
 
     Parameters
     ----------
@@ -220,7 +222,8 @@ def object_target_probabilities(
     if not fused_map.objects:
         return np.zeros(0)
     probs = np.array([o.class_probs for o in fused_map.objects])
-    return np.asarray(np.clip(probs[:, cols].sum(axis=1), 0.0, 1.0), dtype=np.float64)
+    exists = np.array([o.existence for o in fused_map.objects])
+    return np.asarray(np.clip(probs[:, cols].sum(axis=1) * exists, 0.0, 1.0), dtype=np.float64)
 
 
 def _threshold_evidence(class_probs: Any, classes: Sequence[str], lambda_: float = 0.5) -> set[str]:
@@ -288,7 +291,8 @@ def room_target_probabilities(
         if rid in out:
             continue
         objs = fused_map.objects_in_room(rid)
-        probs = np.array([o.class_probs for o in objs]).reshape(len(objs), len(classes))
+        # P(an object of class c exists): the class distribution times the existence.
+        probs = np.array([o.class_probs * o.existence for o in objs]).reshape(len(objs), len(classes))
         evidence = evidence_fn(probs, classes, lambda_=p.lambda_)
         value = float(prior.target_probability(target, evidence))
         if not (0.0 <= value <= 1.0):

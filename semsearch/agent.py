@@ -35,8 +35,22 @@ Decided here where the paper is silent:
   good otherwise). While only such frontiers are left the robot looks around; it does not
   give up (a robot that starts in a pocket sees the way out only after turning).
 - **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
-  from there (an opening the sensor cannot see through) is marked exhausted and dropped.
-  With every frontier exhausted and no candidate left, the mission ends FAILED.
+  from there (an opening the sensor cannot see through) is marked exhausted and dropped;
+  so is one that the range scans swept from within ``exhausted_radius`` and that is still
+  there at the next replan (the robot drove past it and could not resolve it). Frontier
+  cells that touch unknown space only through unknown cells against an obstacle (the
+  unseen inside of a wall, a gap in its line of hits) are no way anywhere and are dropped
+  too. With every frontier exhausted and no candidate left, the mission ends FAILED.
+- **FAILED means nothing the robot fits through is left.** The paper explores frontier
+  edges of at least delta cells; when none is left, edges as short as the robot's
+  diameter plus clearance are explored before the mission may end FAILED (a doorway seen
+  edge-on leaves a short frontier). A goal that the coarse planning grid cannot reach is
+  planned again on a grid of half the cell size before it is set aside (a doorway off the
+  cells' alignment), and a likely target set aside as out of reach keeps the mission
+  going until its retry finds the map unchanged.
+- **Steering.** Pure pursuit steers to the farthest path point within ``lookahead`` that
+  the robot's disk reaches in a straight line on the map, so it does not cut the path's
+  corners into a door frame.
 - **Existence before declaring.** Each object carries a probability that it exists,
   updated every frame by a Bernoulli existence filter
   (:class:`~semsearch.mapping.existence.ExistenceFilter`) from whether the detector reported
@@ -1213,6 +1227,7 @@ class SearchAgent:
             # Nowhere to go yet (the map is too small): turn in place to see more.
             self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "no free planning cell")
             return
+        refined = False
         for _attempt in range(_MAX_GOAL_ATTEMPTS):
             goal = select_goal(
                 self._goal_map(),
@@ -1310,6 +1325,15 @@ class SearchAgent:
                 rng=self._rng,
             )
             solve_time = _time.perf_counter() - ts
+            if sol.values[s0] <= 0.0 and factor > 1 and not refined:
+                # No reward reachable on this planning grid: a passage the robot fits
+                # through may be lost to its coarse cells (a doorway off their alignment).
+                # Ask again on a grid of half the cell size before setting the goal aside.
+                refined = True
+                factor = max(1, factor // 2)
+                coarse, free = planning_grid(grid, cfg.robot_radius + cfg.clearance, factor, rule="center")
+                self._record(obs, t0, solve_time, sol, "no reachable reward on this planning grid; refining")
+                continue
             if sol.values[s0] <= 0.0:
                 # No reward reachable from here.
                 if goal.status is MissionStatus.REDUCE_UNCERTAINTY and goal.object_id is not None:
@@ -1450,7 +1474,13 @@ class SearchAgent:
             self._approach = False
             k = int(np.argmin(d))
             ahead = np.flatnonzero(d[k:] >= cfg.lookahead)
-            tx, ty = path[k + ahead[0]] if ahead.size else path[-1]
+            j = k + int(ahead[0]) if ahead.size else len(path) - 1
+            # Pure pursuit cuts the path's corners by up to the lookahead: at a door frame
+            # that drives the robot into the frame. Steer to the farthest point within the
+            # lookahead that the robot's disk reaches in a straight line on the map.
+            while j > k + 1 and not self._disk_clear(x, y, float(path[j][0]), float(path[j][1])):
+                j -= 1
+            tx, ty = path[j]
         dist = math.hypot(tx - x, ty - y)
         if dist < 0.05:
             return 0.0, 0.0
@@ -1464,6 +1494,33 @@ class SearchAgent:
         if abs(omega) >= cfg.max_omega and abs(math.sin(alpha)) > 1e-9:
             v = min(v, cfg.max_omega * dist / (2.0 * abs(math.sin(alpha))))
         return float(v), omega
+
+    def _disk_clear(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        """No occupied cell of the last frame's map lies within ``robot_radius`` of the
+        segment (x0, y0)-(x1, y1) [m]: the robot's disk sweeps it freely. Looks at the
+        segment's window of the map only."""
+        fused = self._fused
+        if fused is None:
+            return True
+        grid = fused.grid
+        r = self.config.robot_radius
+        res = grid.resolution
+        ends = grid.world_to_cell(np.array([[x0, y0], [x1, y1]]))
+        pad = math.ceil(r / res) + 1
+        h, w = grid.shape
+        r0, r1 = max(0, int(ends[:, 0].min()) - pad), min(h, int(ends[:, 0].max()) + pad + 1)
+        c0, c1 = max(0, int(ends[:, 1].min()) - pad), min(w, int(ends[:, 1].max()) + pad + 1)
+        if r0 >= r1 or c0 >= c1:
+            return True
+        occ = np.argwhere(grid.data[r0:r1, c0:c1] == 1)
+        if occ.size == 0:
+            return True
+        pts = grid.cell_to_world(occ + np.array([r0, c0]))
+        a = np.array([x0, y0])
+        ab = np.array([x1 - x0, y1 - y0])
+        t = np.clip(((pts - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        gap = np.hypot(*(pts - (a + t[:, None] * ab)).T) - 0.5 * res  # to the cell's near side
+        return bool(np.all(gap > r))
 
     def _recover(self, now: float, pose: NDArray[np.float64]) -> tuple[Any, float]:
         """Back off when driving has not moved the robot (it is pressed against something).

@@ -354,6 +354,37 @@ def test_a_frontier_the_scans_swept_from_close_by_that_stays_is_exhausted(prior)
     assert "FAILED" not in run(scans=False)
 
 
+def test_a_doorway_off_the_planning_cells_alignment_is_driven_through(prior):
+    """A 0.5 m doorway in a wall: the robot's configuration space (radius + clearance
+    0.23 m) passes it on the fine grid, but on the 0.2 m planning grid no cell centre falls
+    in the free band, so the coarse grid says the rooms are apart. The agent asks again on
+    a finer grid before setting the frontier beyond the door aside, and plans through."""
+    from scipy import ndimage
+
+    from semsearch.mapping import OccupancyGrid
+    from semsearch.planning.mdp import planning_grid
+
+    data = np.full((80, 160), -1, np.int8)
+    data[:, :100] = 0  # unknown beyond x = 5: the frontier is behind the door
+    data[[0, -1], :100] = 1
+    data[:, 0] = 1
+    data[:, 60] = 1
+    data[31:41, 60] = 0  # the doorway, 10 cells
+    grid = OccupancyGrid(data=data, resolution=0.05)
+
+    def connected(factor):
+        coarse, free = planning_grid(grid, 0.23, factor, rule="center")
+        lab, _ = ndimage.label(free)
+        a, b = coarse.world_to_cell(np.array([[1.0, 2.0], [4.5, 2.0]]))
+        return bool(lab[a[0], a[1]]) and lab[a[0], a[1]] == lab[b[0], b[1]]
+
+    assert connected(1) and not connected(4)  # the truth, and the coarse grid's mistake
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    statuses = _statuses(agent, grid, 10)
+    assert statuses[-1] == "EXPLORE"
+    assert len(agent.path) and agent.path[:, 0].max() > 3.2  # through the door
+
+
 def test_a_frontier_out_of_reach_is_retried_before_the_mission_fails(prior):
     """The only frontier lies behind a 0.2 m gap (the robot needs 0.46 m). The agent looks
     around instead of failing at once (the map may show a way later), and fails once
@@ -400,3 +431,22 @@ def test_a_detector_that_misses_needs_its_recall_known():
 def test_detection_probability_is_checked(q):
     with pytest.raises(ValueError, match="detection_probability must lie in \\(0, 1\\]"):
         AgentConfig(detection_probability=q)
+
+
+@given(st.integers(0, 10_000), st.floats(0.2, 3.8), st.floats(0.2, 2.8), st.floats(0.2, 3.8), st.floats(0.2, 2.8))
+def test_the_controllers_disk_check_matches_a_brute_force_over_the_whole_map(seed, x0, y0, x1, y1):
+    """``_disk_clear`` looks at the segment's window of the map only: it must agree with the
+    same test over every occupied cell of the map (distance from the segment to the cell's
+    centre, less half a cell, above the robot radius)."""
+    from semsearch.mapping import FusedMap, OccupancyGrid
+
+    rng = np.random.default_rng(seed)
+    data = (rng.random((60, 80)) < 0.01).astype(np.int8)
+    grid = OccupancyGrid(data=data, resolution=0.05)
+    agent = SearchAgent("Television", CLASSES, prior=SemanticPrior.uniform(), config=SYNC)
+    agent._fused = FusedMap(grid=grid, classes=CLASSES)
+    pts = grid.cell_to_world(np.argwhere(data == 1))
+    a, b = np.array([x0, y0]), np.array([x1, y1])
+    t = np.clip(((pts - a) @ (b - a)) / max(float((b - a) @ (b - a)), 1e-12), 0.0, 1.0)
+    gap = np.hypot(*(pts - (a + t[:, None] * (b - a))).T) - 0.025
+    assert agent._disk_clear(x0, y0, x1, y1) == bool(np.all(gap > agent.config.robot_radius))

@@ -33,15 +33,20 @@ p_D = recall x P(in the field of view and range) x [line of sight], where
   object inside the object's validation gate (the place was in view). A detection itself
   proves its ray clear: for a detected object the line-of-sight factor is 1.
 
-p_F = 1 - (1 - clutter) x prod_j (1 - r_j p_D,j phi_ji): false detections spread over the
-field of view (``false_positive_rate`` per frame, the clutter spatial density of the
-validation gate's area), and the detections of co-located objects j (inside each other's
-validation gate) that the class-aware association routes to i, phi_ji being the
-probability that the detector's output for an object of j's class looks more like i's class
-than like j's (:func:`confusion_probability`, from the Dirichlet detector model). The
-latter is what makes duplicates die: a confused detection of a sofa starts a "television"
-at the sofa, which the sofa's detections then feed at the confusion rate, not at the
-recall.
+p_F = 1 - (1 - clutter) x (1 - c_i): false detections spread over the field of view
+(``false_positive_rate`` per frame, the clutter spatial density of the validation gate's
+area), and c_i, the rate at which detections of other objects land at the object's place
+in a way the class-aware association could route to it: the mean, over the frames the
+object was in view, of the largest phi(c_j, c_i) among that frame's detections that were
+associated with another object j and lie inside i's validation gate, phi(c_j, c_i) being
+the probability that the detector's output for an object of class c_j looks more like c_i
+than like c_j (:func:`confusion_probability`, from the Dirichlet detector model). This is
+what makes duplicates die: a confused detection of a sofa starts a "television" at the
+sofa, which the sofa's detections then feed at the confusion rate, not at the recall; a
+real television alone at its place has c_i = 0 and is confirmed by two detections. The
+rate is measured from the detections, not from the other objects' existence, because the
+detections of one real object split among several tracks (one per confused class) starve
+each of them.
 
 Equations and the decisions taken where the literature leaves a choice: ``docs/method.md``
 section "Object existence".
@@ -277,6 +282,8 @@ class ExistenceFilter:
         self._lo: dict[int, float] = {}
         self._seen: dict[int, list[_Seen]] = {}
         self._confusion: dict[tuple[int, int], float] = {}
+        # Per object: (sum of per-frame confusion exposure, frames in view).
+        self._exposure: dict[int, tuple[float, int]] = {}
 
     # -- state ------------------------------------------------------------------------------
     def birth(self, object_id: int, existence: float = BIRTH_EXISTENCE) -> None:
@@ -301,6 +308,9 @@ class ExistenceFilter:
         seen = self._seen.pop(removed, [])
         if seen:
             self._seen.setdefault(kept, []).extend(seen)
+        ea, eb = self._exposure.get(kept, (0.0, 0)), self._exposure.pop(removed, (0.0, 0))
+        if eb[1]:
+            self._exposure[kept] = (ea[0] + eb[0], ea[1] + eb[1])
 
     def forget(self, keep: Iterable[int]) -> None:
         """Drop the beliefs of objects no longer in the map."""
@@ -309,6 +319,8 @@ class ExistenceFilter:
             del self._lo[k]
         for k in [k for k in self._seen if k not in keep]:
             del self._seen[k]
+        for k in [k for k in self._exposure if k not in keep]:
+            del self._exposure[k]
 
     def _confused(self, true_class: int, other_class: int) -> float:
         key = (true_class, other_class)
@@ -369,19 +381,30 @@ class ExistenceFilter:
                 sight[k] = self._sighted(o, pose, grid, det_xy, det_cov, gate) or bool(
                     in_view is not None and in_view(o))
         p_d = model.recall * p_view * sight
-        # False detections: clutter in the gate, and the confusions of co-located objects.
+        # False detections: clutter in the gate, and the confusions of the detections that
+        # land in the gate for other objects (the running rate of this place's exposure).
         meas = [detected[o.id][1] if o.id in detected else o.cov for o in near]
         inno = covs + np.array(meas).reshape(n, 2, 2)
         p_clutter = model.clutter_probability(inno)
-        diff = means[None, :, :] - means[:, None, :]  # [i, j] = mean_j - mean_i
-        d2 = _mahalanobis2(diff, covs[:, None] + covs[None, :])
-        np.fill_diagonal(d2, np.inf)
-        keep_out = np.ones(n)
         cls = [int(np.argmax(o.class_probs)) for o in near]
-        for i, j in zip(*(a.tolist() for a in np.nonzero(d2 <= gate))):
-            r_j = self.probability(near[j].id)
-            keep_out[i] *= 1.0 - r_j * model.recall * p_view[j] * self._confused(cls[j], cls[i])
-        p_false = 1.0 - (1.0 - p_clutter) * keep_out
+        index = {o.id: k for k, o in enumerate(near)}
+        exposure = np.zeros(n)
+        if dets:
+            owners = [index[oid] for oid in detected]
+            d2 = _mahalanobis2(det_xy[None, :, :] - means[:, None, :],
+                               det_cov[None, :, :] + covs[:, None, :, :])
+            for i, j in zip(*(a.tolist() for a in np.nonzero(d2 <= gate))):
+                k = owners[j]
+                if k != i:
+                    exposure[i] = max(exposure[i], self._confused(cls[k], cls[i]))
+        p_conf = np.zeros(n)
+        for k, o in enumerate(near):
+            total, frames = self._exposure.get(o.id, (0.0, 0))
+            if hit[k] or p_view[k] * sight[k] >= 0.5:
+                total, frames = total + float(exposure[k]), frames + 1
+                self._exposure[o.id] = (total, frames)
+            p_conf[k] = total / frames if frames else 0.0
+        p_false = 1.0 - (1.0 - p_clutter) * (1.0 - p_conf)
         born = np.array([o.id in self._lo for o in near])
         prior = np.array([self._lo.get(o.id, 0.0) for o in near])
         post = existence_update(prior, p_d, p_false, hit)

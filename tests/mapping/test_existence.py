@@ -395,18 +395,31 @@ def test_colocated_duplicate_dies_real_object_stays():
 
 
 def test_confused_detection_is_weaker_evidence_than_lone_one():
-    """A detection of the tv next to a confusable sofa raises its belief less than the
-    same detection of a tv alone (the sofa's confusions explain it)."""
+    """A detection of the tv at a place where a sofa's detections land raises its belief
+    less than the same detection of a tv alone, by exactly the closed form: the tv's p_F
+    is the place's mean confusion exposure over its frames in view (sofa detected in its
+    gate: phi(sofa -> tv) = 1/4 for the symmetric alpha = 2 model; the tv's own hit: 0),
+    combined with the clutter of its gate."""
     xy = np.array([3.0, 3.0])
     alone = _filter()
     alone.birth(2)
-    p_alone = alone.update([_obj(2, xy, cls=1)], {2: (xy, DET_COV)}, POSE, POSE_COV, GRID)[2]
+    alone.update([_obj(2, xy, cls=1)], {2: (xy, DET_COV)}, POSE, POSE_COV, GRID)
     dup = _filter()
     dup.birth(1, 0.99)
     dup.birth(2)
-    p_dup = dup.update([_obj(1, xy, cls=0), _obj(2, xy, cls=1)], {2: (xy, DET_COV)},
-                       POSE, POSE_COV, GRID)[2]
-    assert 0.5 < p_dup < p_alone
+    sofa, tv = _obj(1, xy, cls=0), _obj(2, xy, cls=1)
+    for _ in range(2):  # the sofa detected at the place, the tv not
+        dup.update([sofa, tv], {1: (xy, DET_COV)}, POSE, POSE_COV, GRID)
+    before = dup._lo[2]
+    dup.update([sofa, tv], {2: (xy, DET_COV)}, POSE, POSE_COV, GRID)
+    step_dup, step_alone = dup._lo[2] - before, alone._lo[2]
+    model = dup.model
+    p_d = model.recall * model.view_probability(xy[None], tv.cov[None], POSE, POSE_COV)[0]
+    clutter = model.clutter_probability((tv.cov + DET_COV)[None])[0]
+    for step, conf in ((step_dup, (0.25 + 0.25 + 0.0) / 3), (step_alone, 0.0)):
+        p_f = 1.0 - (1.0 - clutter) * (1.0 - conf)
+        assert step == pytest.approx(np.log((p_d + (1 - p_d) * p_f) / p_f), rel=1e-9)
+    assert 0.0 < step_dup < step_alone
 
 
 # --------------------------------------------------------------------------- MapObject.existence

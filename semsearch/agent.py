@@ -956,6 +956,13 @@ class SearchAgent:
                 self._mark_exhausted(grid, mask)
         self._seen_close = (grid.shape, cells[self._near.swept(grid, cells)])
 
+    def _passable_frontiers(
+        self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
+    ) -> Sequence[FrontierEdge]:
+        """:meth:`_frontier_detector` with edges as short as an opening the robot fits
+        through leaves (``min_size`` is not used)."""
+        return self._frontier_detector(grid, rooms, self._passable_cells(grid))
+
     def _passable_cells(self, grid: OccupancyGrid) -> int:
         """Cells of the smallest frontier edge an opening the robot fits through leaves: its
         diameter plus clearance, at least 2."""
@@ -1246,7 +1253,7 @@ class SearchAgent:
                 narrow = select_goal(
                     self._goal_map(), self.target, self.prior, self.params, pose_cov,
                     visibility_range=self._approach_range(grid),
-                    frontier_detector=lambda g, r, _d: self._frontier_detector(g, r, self._passable_cells(g)),
+                    frontier_detector=self._passable_frontiers,
                     reward_builder=self._reward_builder,
                 )
                 if narrow.status is MissionStatus.EXPLORE:

@@ -132,6 +132,18 @@ def _check_covariance_2d(name: str, arr: NDArray[np.float64], allow_singular: bo
     return np.array([[s00, s01], [0.5 * (c + b), s11]])
 
 
+def check_range(name: str, value: Any, unit: str = "m") -> tuple[float, float]:
+    """``value`` as ``(lo, hi)`` floats with ``0 <= lo < hi < inf`` (a sensor's range), else
+    ``ValueError`` naming ``name``."""
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be (d_min, d_max) [{unit}], got {_short(value)}") from None
+    if not (0.0 <= lo < hi < math.inf):
+        raise ValueError(f"{name} must be (d_min, d_max) with 0 <= d_min < d_max, got {value!r}")
+    return lo, hi
+
+
 def check_rng(rng: Any) -> np.random.Generator:
     """Coerce ``int | Generator | None`` into a Generator (once, at a public entry point)."""
     if isinstance(rng, np.random.Generator):

@@ -90,7 +90,7 @@ from numpy.typing import NDArray
 from semsearch._arrays import support_box
 from semsearch._geometry import wrap_angles
 from semsearch._lazy import lazy_module
-from semsearch._validation import _short, check_nonnegative, check_positive, check_rng
+from semsearch._validation import _short, check_nonnegative, check_positive, check_range, check_rng
 from semsearch.mapping import (
     DirichletDetectorModel,
     FusedMap,
@@ -101,7 +101,7 @@ from semsearch.mapping import (
     track_rooms,
 )
 from semsearch.mapping.existence import ExistenceFilter, ExistenceModel
-from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers
+from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, frontier_cells_at, wall_leak_cells
 from semsearch.mapping.grid import merge_grids
 from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
 from semsearch.mapping.mobility import MobilityModel
@@ -310,25 +310,18 @@ class AgentConfig:
             or self.planning_factor < 1
         ):
             raise ValueError(f"planning_factor must be None or an int >= 1, got {self.planning_factor!r}")
-        try:
-            dlo, dhi = (float(v) for v in self.detector_range)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"detector_range must be (d_min, d_max) [m], got {_short(self.detector_range)}") from None
-        if not (0.0 <= dlo < dhi < math.inf):
-            raise ValueError(
-                f"detector_range must be (d_min, d_max), 0 <= d_min < d_max, got {self.detector_range!r}")
-        lo, hi = (float(v) for v in self.visibility_range)
-        if not (0.0 <= lo < hi and math.isfinite(hi)):
-            raise ValueError(
-                "visibility_range must be (d_min, d_max) with 0 <= d_min < d_max, "
-                f"got {self.visibility_range!r}"
-            )
+        check_range("detector_range", self.detector_range)
+        check_range("visibility_range", self.visibility_range)
 
     @property
     def reach(self) -> float:
         """The effective goal reach [m]."""
         return self.robot_radius + 0.15 if self.goal_reach is None else float(self.goal_reach)
+
+    def factor_for(self, resolution: float) -> int:
+        """Mapping cells per planning cell on a grid of ``resolution`` [m]: ``planning_factor``,
+        or about the robot radius."""
+        return self.planning_factor or max(1, round(self.robot_radius / resolution))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -382,42 +375,6 @@ def _position_sigma(pose_cov: NDArray[np.float64]) -> float:
     a, b, d = float(pose_cov[0, 0]), float(pose_cov[0, 1]), float(pose_cov[1, 1])
     half = 0.5 * (a + d)
     return math.sqrt(max(half + math.hypot(0.5 * (a - d), b), 0.0))
-
-
-def _still_frontier(data: NDArray[np.int8], cells: NDArray[np.intp]) -> NDArray[np.bool_]:
-    """(N,) bool: the (row, col) ``cells`` that are free with an unknown 8-neighbour."""
-    h, w = data.shape
-    r, c = cells[:, 0], cells[:, 1]
-    out = data[r, c] == 0
-    near = np.zeros(len(cells), dtype=bool)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if dr or dc:
-                rr, cc = np.clip(r + dr, 0, h - 1), np.clip(c + dc, 0, w - 1)
-                near |= data[rr, cc] == -1
-    return np.asarray(out & near)
-
-
-def _wall_leaks(data: NDArray[np.int8], edges: Sequence[FrontierEdge]) -> NDArray[np.bool_] | None:
-    """Frontier cells that touch unknown space only through unknown cells lying against an
-    obstacle (8-neighbours of an occupied cell): the unseen thickness of a wall, or a
-    ray-casting gap in its line of hits, not a way into unexplored space. True there
-    (None when there is no edge); computed inside the edges' bounding box."""
-    if not edges:
-        return None
-    cells = np.concatenate([e.cells for e in edges])
-    h, w = data.shape
-    r0, c0 = max(0, int(cells[:, 0].min()) - 2), max(0, int(cells[:, 1].min()) - 2)
-    r1, c1 = min(h, int(cells[:, 0].max()) + 3), min(w, int(cells[:, 1].max()) + 3)
-    sub = data[r0:r1, c0:c1]
-    eight = np.ones((3, 3), dtype=bool)
-    unknown = sub == -1
-    against = ndimage.binary_dilation(sub == 1, structure=eight)
-    open_unknown = unknown & ~against
-    leads = ndimage.binary_dilation(open_unknown, structure=eight)
-    out = np.zeros(data.shape, dtype=bool)
-    out[r0:r1, c0:c1] = ~leads
-    return out
 
 
 def _disk(radius_cells: float) -> NDArray[np.bool_]:
@@ -886,8 +843,6 @@ class SearchAgent:
             if oid in self._objects:
                 filt.birth(oid)
                 beliefs[oid] = filt.probability(oid)
-        if change.merged:
-            filt.forget(o.id for o in self._objects.objects)
         if beliefs:
             self._objects.set_existence(beliefs)
 
@@ -949,7 +904,7 @@ class SearchAgent:
         cells = np.concatenate([e.cells for e in goal.edges])
         if before is not None and before[0] == grid.shape and before[1].size:
             old = before[1]
-            still = _still_frontier(grid.data, old)
+            still = frontier_cells_at(grid.data, old)
             if still.any():
                 mask = np.zeros(grid.shape, dtype=bool)
                 mask[old[still, 0], old[still, 1]] = True
@@ -1151,16 +1106,15 @@ class SearchAgent:
             ex = None
         if self._blocked is not None and self._blocked[0].shape == grid.shape:
             ex = self._blocked[0] if ex is None else ex | self._blocked[0]
-        leaky = _wall_leaks(view.data, edges)
-        if ex is None and leaky is None:
-            return list(edges)
+        if not edges:
+            return []
+        # Drop the cells set aside and those that lead nowhere (inside a wall), per edge.
+        leaky = wall_leak_cells(view.data, np.concatenate([e.cells for e in edges]))
         out = []
-        for e in edges:
-            live = np.ones(len(e.cells), dtype=bool)
+        for e, leak in zip(edges, np.split(leaky, np.cumsum([len(e.cells) for e in edges])[:-1])):
+            live = ~leak
             if ex is not None:
                 live &= ~ex[e.cells[:, 0], e.cells[:, 1]]
-            if leaky is not None:
-                live &= ~leaky[e.cells[:, 0], e.cells[:, 1]]
             if live.all():
                 out.append(e)
             elif live.sum() >= min_size:
@@ -1228,7 +1182,7 @@ class SearchAgent:
     ) -> None:
         t0 = _time.perf_counter()
         cfg = self.config
-        factor = cfg.planning_factor or max(1, round(cfg.robot_radius / grid.resolution))
+        factor = cfg.factor_for(grid.resolution)
         coarse, free = planning_grid(grid, cfg.robot_radius + cfg.clearance, factor, rule="center")
         if not free.any():
             # Nowhere to go yet (the map is too small): turn in place to see more.
@@ -1388,7 +1342,7 @@ class SearchAgent:
         range)."""
         cfg = self.config
         d_min, d_max = cfg.visibility_range
-        factor = cfg.planning_factor or max(1, round(cfg.robot_radius / grid.resolution))
+        factor = cfg.factor_for(grid.resolution)
         slack = cfg.reach + math.sqrt(2.0) * factor * grid.resolution
         return d_min, max(0.5 * (d_min + d_max), d_max - slack)
 

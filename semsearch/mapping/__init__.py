@@ -9,7 +9,14 @@ from semsearch.mapping.existence import (
     confusion_probability,
     existence_update,
 )
-from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, detect_frontiers_canny, frontier_mask
+from semsearch.mapping.frontiers import (
+    FrontierEdge,
+    detect_frontiers,
+    detect_frontiers_canny,
+    frontier_cells_at,
+    frontier_mask,
+    wall_leak_cells,
+)
 from semsearch.mapping.fused import FusedMap
 from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, merge_grids
 from semsearch.mapping.io import load_image_map, load_map, save_map
@@ -68,6 +75,7 @@ __all__ = [
     "detect_frontiers_canny",
     "existence_prior",
     "existence_update",
+    "frontier_cells_at",
     "frontier_mask",
     "gt_labels_from_image",
     "init_object_position",
@@ -86,4 +94,5 @@ __all__ = [
     "track_rooms",
     "update_object_position",
     "visibility_region",
+    "wall_leak_cells",
 ]

@@ -62,10 +62,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from semsearch._geometry import wrap_angles
 from semsearch._lazy import lazy_module
-from semsearch._validation import _short, check_positive, check_probability
+from semsearch._validation import _short, check_positive, check_probability, check_range
 from semsearch.mapping.detector import DirichletDetectorModel
 from semsearch.mapping.grid import OccupancyGrid
+from semsearch.mapping.objects import _chi2_2dof
 from semsearch.mapping.raycast import line_of_sight
 
 if TYPE_CHECKING:
@@ -190,20 +192,13 @@ class ExistenceModel:
         check_positive("fov", self.fov, "rad")
         if self.fov > 2.0 * math.pi + 1e-12:
             raise ValueError(f"fov must be <= 2 pi [rad], got {self.fov!r}")
-        try:
-            lo, hi = (float(v) for v in self.detection_range)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"detection_range must be (d_min, d_max) [m], got {_short(self.detection_range)}") from None
-        if not (0.0 <= lo < hi < math.inf):
-            raise ValueError(
-                f"detection_range must be (d_min, d_max), 0 <= d_min < d_max, got {self.detection_range!r}")
+        check_range("detection_range", self.detection_range)
         check_probability("gate_probability", self.gate_probability, open_low=True, open_high=True)
 
     @property
     def gate(self) -> float:
-        """chi-square (2 dof) quantile of ``gate_probability``."""
-        return -2.0 * math.log1p(-self.gate_probability)
+        """chi-square (2 dof) quantile of ``gate_probability`` (as the object map computes its gate)."""
+        return _chi2_2dof(self.gate_probability)
 
     @property
     def fov_area(self) -> float:
@@ -236,7 +231,7 @@ class ExistenceModel:
         var_r = np.einsum("ni,nij,nj->n", u, s, u)
         var_t = np.einsum("ni,nij,nj->n", v, s, v)
         var_b = var_t / dist**2 + (float(pc[2, 2]) if pc.shape[0] > 2 else 0.0)
-        bearing = np.abs(np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - p[2]))))
+        bearing = np.abs(wrap_angles(np.arctan2(d[:, 1], d[:, 0]) - p[2]))
         lo, hi = self.detection_range
         sr = np.sqrt(np.maximum(var_r, 1e-12))
         sb = np.sqrt(np.maximum(var_b, 1e-12))
@@ -373,12 +368,16 @@ class ExistenceFilter:
         dets = list(detected.values())
         det_xy = np.array([d[0] for d in dets]).reshape(-1, 2)
         det_cov = np.array([d[1] for d in dets]).reshape(-1, 2, 2)
-        gate = model.gate
+        # in_gate[k, j]: this frame's detection j lies inside object k's validation gate.
+        in_gate = np.zeros((n, len(dets)), dtype=bool)
+        if dets:
+            diff = det_xy[None, :, :] - means[:, None, :]
+            in_gate = _mahalanobis2(diff, det_cov[None, :, :] + covs[:, None, :, :]) <= model.gate
         # The line of sight, where no detection of the object proves it.
         sight = np.ones(n, dtype=bool)
         for k, o in enumerate(near):
             if not hit[k] and p_view[k] >= 1e-6:
-                sight[k] = self._sighted(o, pose, grid, det_xy, det_cov, gate) or bool(
+                sight[k] = bool(in_gate[k].any()) or self._sighted(o, pose, grid) or bool(
                     in_view is not None and in_view(o))
         p_d = model.recall * p_view * sight
         # False detections: clutter in the gate, and the confusions of the detections that
@@ -389,14 +388,11 @@ class ExistenceFilter:
         cls = [int(np.argmax(o.class_probs)) for o in near]
         index = {o.id: k for k, o in enumerate(near)}
         exposure = np.zeros(n)
-        if dets:
-            owners = [index[oid] for oid in detected]
-            d2 = _mahalanobis2(det_xy[None, :, :] - means[:, None, :],
-                               det_cov[None, :, :] + covs[:, None, :, :])
-            for i, j in zip(*(a.tolist() for a in np.nonzero(d2 <= gate))):
-                k = owners[j]
-                if k != i:
-                    exposure[i] = max(exposure[i], self._confused(cls[k], cls[i]))
+        owners = [index[oid] for oid in detected]
+        for i, j in zip(*(a.tolist() for a in np.nonzero(in_gate))):
+            k = owners[j]
+            if k != i:
+                exposure[i] = max(exposure[i], self._confused(cls[k], cls[i]))
         p_conf = np.zeros(n)
         for k, o in enumerate(near):
             total, frames = self._exposure.get(o.id, (0.0, 0))
@@ -429,15 +425,12 @@ class ExistenceFilter:
             if len(places) > _MAX_PLACES:
                 del places[0]
 
-    def _sighted(self, obj: Any, pose: _F, grid: OccupancyGrid, det_xy: _F, det_cov: _F, gate: float) -> bool:
-        """Line of sight to ``obj`` without a detection of it (module docstring)."""
+    def _sighted(self, obj: Any, pose: _F, grid: OccupancyGrid) -> bool:
+        """Line of sight to ``obj`` from where the robot detected it before, or on the map
+        (module docstring; another object's detection in its gate is tested by the caller)."""
         x, y = float(pose[0]), float(pose[1])
         for p in self._seen.get(obj.id, ()):
             if math.hypot(p.xy[0] - x, p.xy[1] - y) <= p.tolerance:
-                return True
-        if det_xy.shape[0]:
-            d2 = _mahalanobis2((det_xy - np.asarray(obj.mean))[None], (det_cov + np.asarray(obj.cov))[None])
-            if np.any(d2 <= gate):
                 return True
         dx, dy = float(obj.mean[0]) - x, float(obj.mean[1]) - y
         dist = math.hypot(dx, dy)

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from semsearch._arrays import support_box
 from semsearch._lazy import lazy_module
 from semsearch._validation import _short, as_float_array, check_finite_scalar, readonly
-from semsearch.mapping.grid import FREE, UNKNOWN, OccupancyGrid
+from semsearch.mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from semsearch.mapping.rooms import room_at
 
 if TYPE_CHECKING:
@@ -38,7 +38,14 @@ else:
     feature = lazy_module("skimage.feature")
     measure = lazy_module("skimage.measure")
 
-__all__ = ["FrontierEdge", "detect_frontiers", "detect_frontiers_canny", "frontier_mask"]
+__all__ = [
+    "FrontierEdge",
+    "detect_frontiers",
+    "detect_frontiers_canny",
+    "frontier_cells_at",
+    "frontier_mask",
+    "wall_leak_cells",
+]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -271,6 +278,52 @@ def detect_frontiers(
     labels = _check_rooms(rooms, g.shape)
     m = _check_min_size(min_size)
     return _edges_from_mask(g, _frontier_mask(np.asarray(g.data)), labels, m)
+
+
+def frontier_cells_at(data: NDArray[np.int8], cells: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """(N,) bool: which of the (row, col) ``cells`` of ``data`` are frontier cells (free with
+    an unknown 8-neighbour; the rule of :func:`frontier_mask`), at a cost of N cells.
+
+    Examples
+    --------
+    >>> data = np.array([[0, 0, -1]], np.int8)
+    >>> frontier_cells_at(data, np.array([[0, 0], [0, 1]])).tolist()
+    [False, True]
+    """
+    h, w = data.shape
+    r, c = cells[:, 0], cells[:, 1]
+    out = data[r, c] == FREE
+    near = np.zeros(len(cells), dtype=bool)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                rr, cc = np.clip(r + dr, 0, h - 1), np.clip(c + dc, 0, w - 1)
+                near |= data[rr, cc] == UNKNOWN
+    return np.asarray(out & near)
+
+
+def wall_leak_cells(data: NDArray[np.int8], cells: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """(N,) bool: which of the frontier ``cells`` (row, col) touch unknown space only through
+    unknown cells lying against an obstacle (8-neighbours of an occupied cell): the unseen
+    thickness of a wall, or a ray-casting gap in its line of hits, not a way into unexplored
+    space. Computed inside the cells' bounding box grown by two.
+
+    Examples
+    --------
+    >>> data = np.array([[0, -1, 1], [0, -1, -1], [0, -1, -1]], np.int8)  # a wall cell at (0, 2)
+    >>> wall_leak_cells(data, np.array([[0, 0], [2, 0]])).tolist()  # (2, 1) lies clear of it
+    [True, False]
+    """
+    rc = np.asarray(cells, dtype=np.intp).reshape(-1, 2)
+    if rc.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    h, w = data.shape
+    r0, c0 = max(0, int(rc[:, 0].min()) - 2), max(0, int(rc[:, 1].min()) - 2)
+    r1, c1 = min(h, int(rc[:, 0].max()) + 3), min(w, int(rc[:, 1].max()) + 3)
+    sub = data[r0:r1, c0:c1]
+    against = ndi.binary_dilation(sub == OCCUPIED, structure=_EIGHT)
+    leads = ndi.binary_dilation((sub == UNKNOWN) & ~against, structure=_EIGHT)
+    return np.asarray(~leads[rc[:, 0] - r0, rc[:, 1] - c0])
 
 
 def detect_frontiers_canny(

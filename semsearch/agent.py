@@ -105,7 +105,7 @@ from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, frontier
 from semsearch.mapping.grid import merge_grids
 from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
 from semsearch.mapping.mobility import MobilityModel
-from semsearch.mapping.objects import init_object_position
+from semsearch.mapping.objects import _init as _init_object_position
 from semsearch.mapping.visibility import visibility_region
 from semsearch.params import SearchParams
 from semsearch.planning.goals import (
@@ -833,8 +833,10 @@ class SearchAgent:
         detected: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         for det, oid in zip(detections, change.assignment):
             if oid >= 0:
+                # init_object_position without its checks: the pose and the detections were
+                # checked by the Observation and the object map (ranges >= MIN_RANGE).
                 z = np.array([det.range, det.bearing])
-                detected[oid] = init_object_position(pose, pose_cov, z, det.meas_cov)
+                detected[oid] = _init_object_position(pose, pose_cov, z, np.asarray(det.meas_cov))
         objects = self._objects.objects
         beliefs: dict[int, float] = {}
         if not self._lost:

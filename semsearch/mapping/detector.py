@@ -12,7 +12,7 @@ zeros and scores that need not sum to one).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -84,9 +84,19 @@ def _normalise(arr: NDArray[np.float64]) -> NDArray[np.float64]:
     return clipped / clipped.sum(axis=-1, keepdims=True)
 
 
-def _dirichlet_loglik(alphas: NDArray[np.float64], L: NDArray[np.float64]) -> NDArray[np.float64]:
-    """log Dir(L; alphas[c]) for every row c; L (..., C) normalised, returns (..., C)."""
-    log_norm = special.gammaln(alphas.sum(axis=1)) - special.gammaln(alphas).sum(axis=1)
+def _dirichlet_log_norm(alphas: NDArray[np.float64]) -> NDArray[np.float64]:
+    """log B(alphas[c])^-1 for every row c: the Dirichlet densities' normalisers, (C,)."""
+    out: NDArray[np.float64] = special.gammaln(alphas.sum(axis=1)) - special.gammaln(alphas).sum(axis=1)
+    return out
+
+
+def _dirichlet_loglik(
+    alphas: NDArray[np.float64], L: NDArray[np.float64], log_norm: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
+    """log Dir(L; alphas[c]) for every row c; L (..., C) normalised, returns (..., C).
+    ``log_norm``: :func:`_dirichlet_log_norm` of ``alphas`` if the caller keeps it."""
+    if log_norm is None:
+        log_norm = _dirichlet_log_norm(alphas)
     out: NDArray[np.float64] = log_norm + np.log(L) @ (alphas - 1.0).T
     return out
 
@@ -161,6 +171,10 @@ class DirichletDetectorModel:
     """
 
     alphas: NDArray[np.float64]
+    #: :func:`_dirichlet_log_norm` of ``alphas`` and ``alphas - 1`` transposed, kept: the
+    #: C x C gammaln would otherwise run for every detection.
+    _log_norm: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _alphas_m1_t: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         arr = as_float_array("alphas", self.alphas, (None, None))
@@ -169,6 +183,8 @@ class DirichletDetectorModel:
         if np.any(arr <= 0.0):
             raise ValueError(f"alphas must be > 0, got {_short(arr.tolist())}")
         object.__setattr__(self, "alphas", readonly(arr.copy()))
+        object.__setattr__(self, "_log_norm", readonly(_dirichlet_log_norm(self.alphas)))
+        object.__setattr__(self, "_alphas_m1_t", readonly((self.alphas - 1.0).T))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, DirichletDetectorModel):
@@ -278,7 +294,12 @@ class DirichletDetectorModel:
 
         ``p``: (C,) float64 >= 0 with a positive sum; ``confidences``: (C,) float64, finite, >= 0.
         """
-        return self._posterior(p, _dirichlet_loglik(np.asarray(self.alphas), _normalise(confidences)))
+        return self._posterior(p, self._log_likelihood_unchecked(confidences))
+
+    def _log_likelihood_unchecked(self, confidences: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`log_likelihood` of a checked (C,) or (N, C) confidences array: (C,) or (N, C)."""
+        out: NDArray[np.float64] = self._log_norm + np.log(_normalise(confidences)) @ self._alphas_m1_t
+        return out
 
     def _posterior(self, p: NDArray[np.float64], loglik: NDArray[np.float64]) -> NDArray[np.float64]:
         with np.errstate(divide="ignore"):

@@ -300,12 +300,25 @@ def init_object_position(
     return _init(pm, pc, zz, sd)
 
 
-def _class_update(model: DirichletDetectorModel, prior: _F, confidences: _F) -> _F:
+def _class_update(
+    model: DirichletDetectorModel, prior: _F, confidences: _F, loglik: _F | None = None
+) -> _F:
     """``model.update(prior, confidences)`` for a belief the map made and a Detection's
-    confidences (both checked already): the unchecked path unless a subclass overrides update."""
+    confidences (both checked already): the unchecked path unless a subclass overrides update.
+    ``loglik``: the detection's :func:`_frame_logliks` entry, if the frame computed it."""
+    if loglik is not None:
+        return model._posterior(prior, loglik)
     if type(model).update is DirichletDetectorModel.update:
         return model._update_unchecked(prior, confidences)
     return model.update(prior, confidences)
+
+
+def _frame_logliks(model: DirichletDetectorModel, dets: Sequence[Detection]) -> list[_F | None]:
+    """log p(L | c) of each detection of a frame, computed once for association and update;
+    None entries (the model's own ``update`` then runs) for a subclass that overrides it."""
+    if type(model).update is not DirichletDetectorModel.update:
+        return [None] * len(dets)
+    return [model._log_likelihood_unchecked(det.confidences) for det in dets]
 
 
 # --------------------------------------------------------------------------- data types
@@ -600,8 +613,10 @@ def _associate(
     gate: float,
     new_gate: float,
     min_class_overlap: float,
+    logliks: Sequence[_F | None] | None = None,
 ) -> NDArray[np.intp]:
-    """Object index per detection (_NEW = -1, _DISCARDED = -2), validated inputs."""
+    """Object index per detection (_NEW = -1, _DISCARDED = -2), validated inputs;
+    ``logliks`` as :func:`_frame_logliks` gives them (computed here if None)."""
     n_det, n_obj = len(dets), len(objects)
     out = np.full(n_det, _NEW, dtype=np.intp)
     if n_det == 0 or n_obj == 0:
@@ -631,7 +646,10 @@ def _associate(
     det_s = a * c - b * b
     d2 = (c * dz[..., 0] ** 2 - 2.0 * b * dz[..., 0] * dz[..., 1] + a * dz[..., 1] ** 2) / det_s
     uniform = np.full(model.n_classes, 1.0 / model.n_classes)
-    q_det = np.array([_class_update(model, uniform, det.confidences) for det in dets])  # (D, C)
+    if logliks is None:
+        logliks = _frame_logliks(model, dets)
+    q_det = np.array([_class_update(model, uniform, det.confidences, ll)
+                      for det, ll in zip(dets, logliks)])  # (D, C)
     overlap = q_det @ probs.T  # (D, O)
     compatible = valid[None] & (det_s > 0.0) & (overlap >= min_class_overlap)
     feasible = compatible & (d2 <= gate)
@@ -1106,8 +1124,9 @@ class ObjectMap:
         pm, pc = _check_pose(pose_mean, pose_cov)
         t = check_finite_scalar("time", time)
         objs = list(self._objects.values())
+        logliks = _frame_logliks(self._model, dets)
         match = _associate(dets, objs, pm, pc, self._model, self._gate, self._new_gate,
-                           self._min_class_overlap)
+                           self._min_class_overlap, logliks)
         uniform = np.full(len(self._classes), 1.0 / len(self._classes))
         new_objects: dict[int, MapObject] = {}
         created: list[int] = []
@@ -1115,13 +1134,13 @@ class ObjectMap:
         assignment: list[int] = []
         discarded: list[int] = []
         next_id = self._next_id
-        for i, (det, j) in enumerate(zip(dets, match)):
+        for i, (det, j, ll) in enumerate(zip(dets, match, logliks)):
             z = np.array([det.range, det.bearing])
             sd = np.asarray(det.meas_cov)
             if j >= 0:
                 o = objs[j]
                 mean, cov = _update(np.asarray(o.mean), np.asarray(o.cov), pm, pc, z, sd)
-                probs = _class_update(self._model, np.asarray(o.class_probs), det.confidences)
+                probs = _class_update(self._model, np.asarray(o.class_probs), det.confidences, ll)
                 new_objects[o.id] = _trusted_object(
                     id=o.id, mean=mean, cov=cov, class_probs=probs, room_id=o.room_id,
                     n_observations=o.n_observations + 1, last_seen=t, existence=o.existence)
@@ -1129,7 +1148,7 @@ class ObjectMap:
                 assignment.append(o.id)
             elif j == _NEW:
                 mean, cov = _init(pm, pc, z, sd)
-                probs = _class_update(self._model, uniform, det.confidences)
+                probs = _class_update(self._model, uniform, det.confidences, ll)
                 new_objects[next_id] = _trusted_object(id=next_id, mean=mean, cov=cov,
                                                        class_probs=probs, n_observations=1, last_seen=t)
                 created.append(next_id)

@@ -210,12 +210,41 @@ def lines_of_sight(
         rects = _rects_uv(g, see_through)  # type: ignore[arg-type]
         lo = np.zeros(n, dtype=np.intp)
         hi = np.full(n, rects.shape[0], dtype=np.intp)
-    out = np.empty(n, dtype=np.bool_)
+    return _segments_clear(g, a, b, bool(block_unknown), rects, lo, hi)
+
+
+def _segments_clear(
+    g: OccupancyGrid, a: NDArray[np.float64], b: NDArray[np.float64], block_unknown: bool,
+    rects: NDArray[np.float64], lo: NDArray[np.intp], hi: NDArray[np.intp],
+) -> NDArray[np.bool_]:
+    """:func:`lines_of_sight` of checked grid-frame ends ``a``, ``b`` (N, 2) and see-through
+    rectangles already in the grid frame (:func:`_rects_uv`; segment i's are rows lo[i]:hi[i])."""
+    out = np.empty(a.shape[0], dtype=np.bool_)
     _kernels.segments_clear(
-        np.ascontiguousarray(g.data), a, b, g.resolution, bool(block_unknown),
+        np.ascontiguousarray(g.data), a, b, g.resolution, block_unknown,
         np.ascontiguousarray(rects), lo, hi, out,
     )
     return out
+
+
+def lines_of_sight_from(
+    grid: OccupancyGrid, a_xy: ArrayLike, b_xy: ArrayLike, rects_uv: Sequence[NDArray[np.float64]],
+    *, block_unknown: bool = False,
+) -> NDArray[np.bool_]:
+    """:func:`lines_of_sight` from one point ``a_xy`` with segment i's see-through rectangles
+    given as :func:`_rects_uv` of ``grid`` made them (a caller with a fixed map, such as the
+    simulator, converts its objects' footprints once)."""
+    g = _check_grid(grid)
+    b = _points_uv(g, "b_xy", b_xy)
+    n = b.shape[0]
+    if len(rects_uv) != n:
+        raise ValueError(f"rects_uv must hold one array per segment ({n}), got {len(rects_uv)}")
+    a = np.ascontiguousarray(np.broadcast_to(_points_uv(g, "a_xy", a_xy)[:1], (n, 2)))
+    counts = [r.shape[0] for r in rects_uv]
+    hi = np.cumsum(counts).astype(np.intp)
+    lo = (hi - np.asarray(counts, dtype=np.intp)).astype(np.intp)
+    rects = np.concatenate(rects_uv) if n else np.zeros((0, 6))
+    return _segments_clear(g, a, b, block_unknown, rects, lo, hi)
 
 
 def line_of_sight(

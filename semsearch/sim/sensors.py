@@ -45,7 +45,7 @@ from semsearch._validation import (
 )
 from semsearch.mapping.detector import DirichletDetectorModel
 from semsearch.mapping.grid import OccupancyGrid
-from semsearch.mapping.raycast import cast_rays, lines_of_sight
+from semsearch.mapping.raycast import _rects_uv, cast_rays, lines_of_sight_from
 from semsearch.types import Detection
 
 __all__ = [
@@ -323,6 +323,8 @@ class ObjectDetector:
         self.xy = np.array([o.xy for o in objs], dtype=np.float64).reshape(-1, 2)
         res = self.occupancy.resolution
         self.see_through = [object_see_through(o, by_id.get(o.parent), res) for o in objs]
+        # In the map's grid frame once (the map is fixed): visible() runs every frame.
+        self._see_through_uv = [_rects_uv(self.occupancy, st) for st in self.see_through]
 
     def visible(self, pose: ArrayLike) -> NDArray[np.bool_]:
         """(K,) bool over the recognised objects: in range, in the field of view, in sight."""
@@ -336,9 +338,9 @@ class ObjectDetector:
         cand = (r >= cfg.min_range) & (r <= cfg.max_range) & (np.abs(bearing) <= 0.5 * cfg.fov)
         idx = np.flatnonzero(cand)
         if idx.size:
-            seen = lines_of_sight(
-                self.occupancy, p[:2], self.xy[idx], block_unknown=True,
-                see_through=[self.see_through[i] for i in idx],
+            seen = lines_of_sight_from(
+                self.occupancy, p[:2], self.xy[idx], [self._see_through_uv[i] for i in idx],
+                block_unknown=True,
             )
             cand[idx] = seen
         return cand

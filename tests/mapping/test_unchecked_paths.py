@@ -28,6 +28,10 @@ def test_unchecked_class_update_equals_update(conf, alpha, seed):
     got = model._update_unchecked(prior, conf)
     assert got.tobytes() == want.tobytes()
     assert _class_update(model, prior, conf).tobytes() == want.tobytes()
+    # the cached normaliser and transposed alphas give log_likelihood's numbers, bit for bit
+    ll = model.log_likelihood(conf)
+    assert model._log_likelihood_unchecked(conf).tobytes() == ll.tobytes()
+    assert _class_update(model, prior, conf, ll).tobytes() == want.tobytes()
 
 
 def test_class_update_respects_a_subclass_that_overrides_update():

@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from semsearch.mapping import OccupancyGrid, load_image_map
 from semsearch.mapping import _kernels as K
-from semsearch.mapping.raycast import cast_rays, integrate_scan, line_of_sight, lines_of_sight
+from semsearch.mapping.raycast import (
+    _rects_uv,
+    cast_rays,
+    integrate_scan,
+    line_of_sight,
+    lines_of_sight,
+    lines_of_sight_from,
+)
 from tests.strategies import occupancy_grids
 
 MAPS = ["lab_a_scan.png", "office_e.png", "Freiburg52_scan_furnitures.png"]
@@ -212,6 +219,27 @@ def test_line_of_sight_walls_and_see_through():
     assert not line_of_sight(g2, [0.5, 1.0], [0.5, 1.9], block_unknown=True)
     per = lines_of_sight(g, [1.95, 1.5], [[1.55, 0.55], [1.55, 0.55]], see_through=[np.array([table]), np.zeros((0, 5))])
     assert per.tolist() == [True, False]
+
+
+@given(grid=occupancy_grids(max_side=25), data=st.data())
+def test_lines_of_sight_from_equals_lines_of_sight(grid, data):
+    # The simulator's path (see-through rectangles converted to the grid frame once) gives
+    # what the public function gives, bit for bit.
+    h, w = grid.shape
+    res = grid.resolution
+    ox, oy = grid.origin[0], grid.origin[1]
+    xy = st.tuples(st.floats(ox - res, ox + (w + 1) * res), st.floats(oy - res, oy + (h + 1) * res))
+    a = np.array(data.draw(xy))
+    b = np.array(data.draw(st.lists(xy, min_size=1, max_size=6))).reshape(-1, 2)
+    rect = st.tuples(st.floats(ox, ox + w * res), st.floats(oy, oy + h * res),
+                     st.floats(0.0, 0.5), st.floats(0.0, 0.5), st.floats(-3.2, 3.2))
+    see = [np.array(data.draw(st.lists(rect, max_size=2)), dtype=np.float64).reshape(-1, 5) for _ in b]
+    for block_unknown in (False, True):
+        want = lines_of_sight(grid, a, b, block_unknown=block_unknown, see_through=see)
+        got = lines_of_sight_from(grid, a, b, [_rects_uv(grid, r) for r in see], block_unknown=block_unknown)
+        assert got.tolist() == want.tolist()
+    with pytest.raises(ValueError, match="rects_uv must hold one array per segment"):
+        lines_of_sight_from(grid, a, np.zeros((2, 2)) + a, [])
 
 
 def test_integrate_scan_marks_free_and_hit_cells():

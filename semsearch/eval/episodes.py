@@ -228,7 +228,8 @@ def run_episode(
         tracer = SlamTracer(world)
     t0 = time.perf_counter()
     obs = sim.reset(seed=seed)
-    track: list[tuple[float, float, float, bool]] = [(0.0, *sim.robot.pose[:2], False)]  # triage
+    x0, y0 = sim.robot.pose[:2]
+    track: list[tuple[float, float, float, bool]] = [(0.0, float(x0), float(y0), False)]  # triage
     while True:
         if pace is not None:
             ahead = obs.time / pace - (time.perf_counter() - t0)
@@ -236,7 +237,8 @@ def run_episode(
                 time.sleep(ahead)
         cmd = agent.step(obs)
         nxt, info = sim.step(cmd)
-        track.append((info["time"], *info["true_pose"][:2], len(cmd.path) > 0))
+        tx, ty = info["true_pose"][:2]
+        track.append((float(info["time"]), float(tx), float(ty), len(cmd.path) > 0))
         if tracer is not None:
             tracer(obs, cmd, agent, info)
         if on_step is not None:

@@ -32,8 +32,10 @@ Decided here where the paper is silent:
   seconds: the map grows, and a region that lay in unknown space may open) and the goal is formed
   again without it; for EXPLORE the frontier cells of the goal are set aside as well, and
   tried again after ``unreachable_retry`` if the map has grown meanwhile (exhausted for
-  good otherwise). While only such frontiers are left the robot looks around; it does not
-  give up (a robot that starts in a pocket sees the way out only after turning).
+  good otherwise), once: out of reach at their retry too, they are exhausted (a SLAM map
+  grows by a few cells of noise every frame, so growth alone would bring them back every
+  ``unreachable_retry``). While only such frontiers are left the robot looks around; it
+  does not give up (a robot that starts in a pocket sees the way out only after turning).
 - **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
   from there (an opening the sensor cannot see through) is marked exhausted and dropped;
   so is one that the range scans swept from within ``exhausted_radius`` and that is still
@@ -48,6 +50,11 @@ Decided here where the paper is silent:
   planned again on a grid of half the cell size before it is set aside (a doorway off the
   cells' alignment), and a likely target set aside as out of reach keeps the mission
   going until its retry finds the map unchanged.
+- **Camera coverage before FAILED.** The range scan maps what the camera has not looked
+  at. When no frontier of the map is left, the frontiers of the faced space (the cells the
+  scan's beams within ``coverage_fov`` of the heading swept) are explored, turning the
+  detector to what it has not faced where the robot stands at one; FAILED comes when none
+  of those is left either (``camera_coverage``).
 - **Steering.** Pure pursuit steers to the farthest path point within ``lookahead`` that
   the robot's disk reaches in a straight line on the map, so it does not cut the path's
   corners into a door frame.
@@ -194,6 +201,23 @@ class AgentConfig:
     detector_range : (float, float)
         ``(d_min, d_max)`` [m] within which the detector reports objects (default 0.1-5 m,
         the simulator's): the existence filter expects detections there.
+    camera_coverage : bool
+        Before ending FAILED, explore the frontiers of the space the detector has faced
+        (default True): the cells the range scan's beams within ``coverage_fov`` of the
+        heading swept up to ``visibility_range``'s far end. A 360 degree scan maps rooms the
+        camera never looked into, so "no frontier of the map is left" does not mean that the
+        target is nowhere the robot can reach: it means that the camera has to look at what
+        the scan alone has seen. Until the map's frontiers run out the search is the paper's;
+        then frontiers of the faced space are explored (turning the detector to what it has
+        not faced where the robot stands at one), and FAILED comes when none of those is
+        left either. False ends FAILED when the map's frontiers run out. Needs the
+        observations' scans.
+    coverage_fov : float or None
+        The field of view [rad] that counts as faced (default None: half of
+        ``detector_fov``). The detector reports an object when its centre is in view, and
+        the scan sweeps the object's near face, which lies up to half the object's width
+        off that centre: counting the central half of the view leaves a margin of
+        r tan(detector_fov / 4) (0.4 m at 1 m for a 90 degree camera) each side.
     detection_probability : float
         The detector's recall as the agent sees it: P(an object is reported | it is in the
         field of view and range, in line of sight on the map from the pose belief), in
@@ -212,7 +236,8 @@ class AgentConfig:
     commitment_radius : float
         [m].
     unreachable_retry : float
-        An object set aside as unreachable is tried again after this long [s].
+        An object or frontier set aside as unreachable is tried again after this long [s]
+        (a frontier once, if the map has grown meanwhile).
     candidate_boost, candidate_radius : float
         Exploring while a likely target (p > tau) is known but out of reach, frontier
         reward at distance d [m] from it is multiplied by
@@ -253,6 +278,8 @@ class AgentConfig:
     stuck_time: float = 3.0
     detector_fov: float = 0.5 * math.pi
     detector_range: tuple[float, float] = (0.1, 5.0)
+    camera_coverage: bool = True
+    coverage_fov: float | None = None
     detection_probability: float = 0.9
     false_positive_rate: float = 0.1
     commitment: float = 2.0
@@ -282,8 +309,13 @@ class AgentConfig:
         ):
             check_positive(name, getattr(self, name), unit)
         check_nonnegative("clearance", self.clearance, "m")
-        if not isinstance(self.synchronous, (bool, np.bool_)):
-            raise TypeError(f"synchronous must be a bool, got {_short(self.synchronous)}")
+        for name in ("synchronous", "camera_coverage"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool, got {_short(getattr(self, name))}")
+        if self.coverage_fov is not None:
+            c = check_positive("coverage_fov", self.coverage_fov, "rad")
+            if c > 2.0 * math.pi + 1e-12:
+                raise ValueError(f"coverage_fov must be <= 2 pi [rad], got {c!r}")
         q = self.detection_probability
         if isinstance(q, bool) or not (isinstance(q, (int, float)) and 0.0 < q <= 1.0):
             raise ValueError(f"detection_probability must lie in (0, 1], got {q!r}")
@@ -317,6 +349,13 @@ class AgentConfig:
     def reach(self) -> float:
         """The effective goal reach [m]."""
         return self.robot_radius + 0.15 if self.goal_reach is None else float(self.goal_reach)
+
+    def coverage_field_of_view(self) -> float:
+        """The field of view [rad] whose swept cells count as faced (``coverage_fov``, by
+        default half of ``detector_fov``)."""
+        if self.coverage_fov is not None:
+            return float(self.coverage_fov)
+        return 0.5 * min(float(self.detector_fov), 2.0 * math.pi)
 
     def factor_for(self, resolution: float) -> int:
         """Mapping cells per planning cell on a grid of ``resolution`` [m]: ``planning_factor``,
@@ -386,7 +425,7 @@ def _disk(radius_cells: float) -> NDArray[np.bool_]:
 #: What a background replan decides, taken whole by :meth:`SearchAgent._adopt`.
 _PLAN_FIELDS = (
     "_goal", "_solution", "_mdp", "_coarse", "_path_xy", "_approach", "_plan_time", "_plan_grid",
-    "_plan_regime", "_planned", "_heading_to",
+    "_plan_regime", "_planned", "_heading_to", "_face", "_facing",
 )
 
 
@@ -504,6 +543,17 @@ class SearchAgent:
         # and the existence prior of each remembered object (set at the first frame).
         self._saved_grid = None if fused_map is None else fused_map.grid
         self._coverage = None if fused_map is None else MissionCoverage(self.config.visibility_range[1])
+        # Camera coverage (AgentConfig.camera_coverage): the cells the detector has faced, and
+        # those it faced from within exhausted_radius; _facing once the map's frontiers ran
+        # out and the faced space's are explored.
+        cfg = self.config
+        self._view_fov = cfg.coverage_field_of_view()
+        self._faced_cov: MissionCoverage | None = None
+        self._near_faced: MissionCoverage | None = None
+        if cfg.camera_coverage:
+            self._faced_cov = MissionCoverage(cfg.visibility_range[1], self._view_fov)
+            self._near_faced = MissionCoverage(cfg.exhausted_radius, self._view_fov)
+        self._facing = False
         self._mobility = MobilityModel.default() if mobility is None else mobility
         #: Prior existence probability of each object of the saved map at the first frame
         #: (its saved existence times the mobility model's probability that it stayed).
@@ -523,6 +573,8 @@ class SearchAgent:
         # Frontier cells no plan reached, set aside until unreachable_retry has passed:
         # (mask, since [s], known cells of the map then).
         self._blocked: tuple[NDArray[np.bool_], float, int] | None = None
+        # Frontier cells that came back from a retry: set aside again, they are exhausted.
+        self._retried: NDArray[np.bool_] | None = None
         #: Objects whose goal had no reachable reward, tried again after ``unreachable_retry``.
         self.unreachable_objects: set[int] = set()
         self._unreachable_at: dict[int, float] = {}
@@ -533,6 +585,10 @@ class SearchAgent:
         self._unreachable_known: dict[int, int] = {}  # known cells at an object's last retry
         self._stale_out_of_reach: set[int] = set()
         self._heading_to: NDArray[np.float64] | None = None  # end of the last EXPLORE path
+        # A point the robot is turning the detector to (camera coverage), and the pose
+        # (x, y, yaw) at which it last finished such a turn.
+        self._face: NDArray[np.float64] | None = None
+        self._faced: NDArray[np.float64] | None = None
         self._seen_now: set[int] = set()
         cfg = self.config
         self._existence = ExistenceFilter(
@@ -642,6 +698,11 @@ class SearchAgent:
                 return self._stop_command()
         if obs.scan_ranges is not None and obs.scan_angles is not None:
             self._near.update(grid, pose, obs.scan_angles, obs.scan_ranges)
+            if self._faced_cov is not None and self._near_faced is not None:
+                self._faced_cov.update(grid, pose, obs.scan_angles, obs.scan_ranges)
+                self._near_faced.update(grid, pose, obs.scan_angles, obs.scan_ranges)
+        else:
+            self._faced_cov = self._near_faced = None  # no scans: the map's frontiers only
         if self._job is None and self._should_replan(obs, grid, pose):
             self._exhaust_seen_frontiers(grid)
             if self.config.synchronous:
@@ -707,6 +768,8 @@ class SearchAgent:
         worker._exhausted = None if self._exhausted is None else self._exhausted.copy()
         if self._coverage is not None:  # updated in place by this thread's scans
             worker._coverage = self._coverage.snapshot()
+        if self._faced_cov is not None:
+            worker._faced_cov = self._faced_cov.snapshot()
         worker.cycles = []
         resegment, self._rooms_stale = self._rooms_stale, False
         future = self._executor.submit(worker._background_replan, obs, grid, pose.copy(), pose_cov.copy(),
@@ -906,12 +969,13 @@ class SearchAgent:
         cells = np.concatenate([e.cells for e in goal.edges])
         if before is not None and before[0] == grid.shape and before[1].size:
             old = before[1]
-            still = frontier_cells_at(grid.data, old)
+            still = frontier_cells_at(self._explored(grid).data, old)
             if still.any():
                 mask = np.zeros(grid.shape, dtype=bool)
                 mask[old[still, 0], old[still, 1]] = True
                 self._mark_exhausted(grid, mask)
-        self._seen_close = (grid.shape, cells[self._near.swept(grid, cells)])
+        near = self._near_faced if self._facing and self._near_faced is not None else self._near
+        self._seen_close = (grid.shape, cells[near.swept(grid, cells)])
 
     def _passable_frontiers(
         self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
@@ -949,16 +1013,27 @@ class SearchAgent:
     def _retry_blocked(self, now: float, grid: OccupancyGrid) -> None:
         """Frontier cells set aside as unreachable come back after ``unreachable_retry``
         if the map has grown since (a passage may have opened); otherwise they are
-        exhausted for good."""
+        exhausted for good. They come back once: a retry that finds them out of reach
+        again exhausts them (:meth:`_block`), for a SLAM map grows by a few cells of noise
+        every frame whether or not a passage opened."""
         if self._blocked is None or now - self._blocked[1] < self.config.unreachable_retry:
             return
         mask, _, known = self._blocked
         self._blocked = None
         if mask.shape == grid.shape and int(np.count_nonzero(grid.data != -1)) <= known:
             self._mark_exhausted(grid, mask)
+        elif mask.shape == grid.shape:
+            old = self._retried
+            self._retried = mask if old is None or old.shape != mask.shape else old | mask
         self._invalidate_plan()
 
     def _block(self, grid: OccupancyGrid, cells: NDArray[np.bool_], now: float) -> None:
+        again = self._retried
+        if again is not None and again.shape == grid.shape and np.any(cells & again):
+            self._mark_exhausted(grid, cells & again)  # out of reach at their retry too
+            cells = cells & ~again
+            if not cells.any():
+                return
         if self._blocked is not None and self._blocked[0].shape == grid.shape:
             mask, since, known = self._blocked
             self._blocked = (mask | cells, since, known)
@@ -1093,7 +1168,11 @@ class SearchAgent:
             return False
         r = max(2, math.ceil(self.config.reach / res) + 1)
         r0, c0 = int(rc[-1, 0]), int(rc[-1, 1])
-        win = grid.data[max(0, r0 - r) : r0 + r + 1, max(0, c0 - r) : c0 + r + 1]
+        rows, cols = slice(max(0, r0 - r), r0 + r + 1), slice(max(0, c0 - r), c0 + r + 1)
+        win = grid.data[rows, cols]
+        cov = self._explored_coverage()
+        if cov is not None:  # the frontiers explored are those of the swept or faced space
+            win = np.where(cov.swept_window(grid, rows, cols), win, np.int8(-1))
         unknown = win == -1
         near_unknown = ndimage.binary_dilation(unknown, structure=np.ones((3, 3), bool))
         return bool(np.any(near_unknown & (win == 0)))
@@ -1101,7 +1180,7 @@ class SearchAgent:
     def _frontier_detector(
         self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
     ) -> Sequence[FrontierEdge]:
-        view = grid if self._coverage is None else self._coverage.view(grid)  # lifelong: what was swept
+        view = self._explored(grid)
         edges = detect_frontiers(view, rooms, min_size)
         ex = self._exhausted
         if ex is None or ex.shape != grid.shape:
@@ -1130,6 +1209,20 @@ class SearchAgent:
                     )
                 )
         return out
+
+    def _explored_coverage(self) -> MissionCoverage | None:
+        """The cells outside of which the map counts as unexplored: those the detector faced
+        once the map's frontiers ran out (``AgentConfig.camera_coverage``), else, on a saved
+        map, those this mission's scans swept; None: the whole map."""
+        if self._facing and self._faced_cov is not None:
+            return self._faced_cov
+        return self._coverage
+
+    def _explored(self, grid: OccupancyGrid) -> OccupancyGrid:
+        """The map whose frontiers are explored: ``grid`` with the cells outside
+        :meth:`_explored_coverage` set unknown, or ``grid`` itself."""
+        cov = self._explored_coverage()
+        return grid if cov is None else cov.view(grid)
 
     def _goal_map(self) -> FusedMap:
         fused = self._fused
@@ -1248,6 +1341,13 @@ class SearchAgent:
                     "the pose lies outside the known free space of the map; looking around",
                 )
                 return
+            if goal.status is MissionStatus.FAILED and self._faced_cov is not None and not self._facing:
+                # No frontier of the map is left, but the scan maps more than the camera
+                # sees: search the space the detector has not faced before giving up.
+                self._facing = True
+                self._record(obs, t0, 0.0, None,
+                             goal.reason + "; exploring the space the detector has not faced")
+                continue
             if goal.status is MissionStatus.FAILED:
                 self._status = MissionStatus.FAILED
                 self._record(obs, t0, 0.0, None, goal.reason)
@@ -1263,6 +1363,11 @@ class SearchAgent:
                 near = _near(grid, goal.target_mask, pose, cfg.exhausted_radius)
                 if not near.any():
                     near = goal.target_mask
+                face = self._unfaced(obs, grid, pose)
+                if face is not None:
+                    self._set_plan(goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
+                                   "at a frontier the detector has not faced; turning to it", face=face)
+                    return
                 self._mark_exhausted(grid, near)
                 continue
             if at_goal:  # in the visibility region: look at the object
@@ -1325,6 +1430,47 @@ class SearchAgent:
             f"no reachable goal in {_MAX_GOAL_ATTEMPTS} attempts; looking around",
         )
 
+    def _unfaced(
+        self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        """Where to turn the detector at a frontier of the faced space
+        (``AgentConfig.camera_coverage``): a point [m] in the heading whose field of view
+        holds the most cells this frame's scan beams cross (up to their return and
+        ``visibility_range``'s far end) that the detector has not faced, a turn's
+        information gain. None, so that the frontier is exhausted, when that gain is below a
+        frontier edge's size (15 cells), before the map's frontiers ran out, without camera
+        coverage or scans, or when the robot turned to about the same heading here already."""
+        cov = self._faced_cov
+        if not self._facing or cov is None or obs.scan_ranges is None or obs.scan_angles is None:
+            return None
+        cfg = self.config
+        reach = cfg.visibility_range[1]
+        res = grid.resolution
+        ang = np.asarray(obs.scan_angles, dtype=np.float64) + float(pose[2])
+        rng = np.asarray(obs.scan_ranges, dtype=np.float64)
+        rng = np.where(np.isnan(rng) | (rng > reach), reach, rng)
+        steps = np.arange(0.5 * res, reach, res)
+        d = steps[None, :]
+        inside = d <= rng[:, None]  # (beams, steps)
+        xy = np.stack((pose[0] + d * np.cos(ang)[:, None], pose[1] + d * np.sin(ang)[:, None]), axis=-1)
+        rc = grid.world_to_cell(xy.reshape(-1, 2))
+        unseen = ~cov.swept(grid, rc) & grid.cell_inside(rc)
+        gain = np.sum(unseen.reshape(inside.shape) & inside, axis=1).astype(np.float64)  # per beam
+        # Sum over the beams within the field of view of each candidate heading (the beams').
+        half = 0.5 * self._view_fov
+        rel = np.abs(wrap_angles(ang[None, :] - ang[:, None]))
+        total = (rel <= half) @ gain
+        k = int(np.argmax(total))
+        if total[k] < 15.0:
+            return None
+        heading = float(ang[k])
+        last = self._faced
+        if last is not None and math.dist(last[:2], pose[:2]) <= cfg.exhausted_radius and abs(
+            _wrap(heading - float(last[2]))
+        ) <= half:
+            return None  # turned this way here already: what is left the scan does not reach
+        return np.array([pose[0] + math.cos(heading), pose[1] + math.sin(heading)])
+
     def _in_known_space(self, grid: OccupancyGrid, pose: NDArray[np.float64]) -> bool:
         """The robot's position lies on the grid with a free cell of the map within the
         robot's radius: the map knows where the robot stands, so a map with no frontier
@@ -1382,8 +1528,10 @@ class SearchAgent:
         t0: float,
         solve_time: float,
         reason: str,
+        face: NDArray[np.float64] | None = None,
     ) -> None:
         self._planned = True
+        self._face = face
         if sol is not None:
             self._solution = sol
         if goal is not None:
@@ -1425,6 +1573,15 @@ class SearchAgent:
             err = _wrap(math.atan2(obj.mean[1] - y, obj.mean[0] - x) - yaw)
             return 0.0, float(np.clip(2.0 * err, -cfg.max_omega, cfg.max_omega))
         path = self._path_xy
+        if len(path) == 0 and self._face is not None:
+            # At a frontier of the faced space: turn the detector to it, then replan.
+            err = _wrap(math.atan2(self._face[1] - y, self._face[0] - x) - yaw)
+            if abs(err) < 0.1:
+                self._faced = np.array([x, y, yaw])
+                self._face = None
+                self._invalidate_plan()
+                return 0.0, 0.0
+            return 0.0, float(np.clip(2.0 * err, -cfg.max_omega, cfg.max_omega))
         if len(path) == 0:
             return 0.0, cfg.max_omega  # nothing to follow: turn in place and look around
         d = np.hypot(path[:, 0] - x, path[:, 1] - y)

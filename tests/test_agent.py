@@ -342,7 +342,10 @@ def test_a_frontier_the_scans_swept_from_close_by_that_stays_is_exhausted(prior)
     angles = np.linspace(-np.pi, np.pi, 180, endpoint=False)
 
     def run(scans):
-        agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+        # The map's frontier rule alone: the pose is fixed, so the detector could never be
+        # turned to the corridor's unfaced parts (camera coverage would wait for that).
+        agent = SearchAgent("Television", CLASSES, prior=prior, rng=0,
+                            config=replace(SYNC, camera_coverage=False))
         out = []
         for k in range(160):  # 16 s: three replans (replan_period 5 s)
             kw = {"scan_angles": angles, "scan_ranges": np.full(180, np.nan)} if scans else {}
@@ -408,6 +411,33 @@ def test_a_frontier_out_of_reach_is_retried_before_the_mission_fails(prior):
     assert statuses[449] == "FAILED"  # 45 s: the retry found the map unchanged
     first_failed = min(k for k, s in statuses.items() if s == "FAILED")
     assert 0.1 * first_failed >= agent.config.unreachable_retry
+
+
+def test_a_frontier_out_of_reach_comes_back_once_however_the_map_grows(prior):
+    """The frontier behind the 0.2 m gap again, on a map that gains known cells every frame
+    far from it (as a SLAM map does by noise): the growth lets it come back at its first
+    retry, and out of reach then too it is exhausted, so the mission ends FAILED soon
+    after that retry instead of bringing it back every ``unreachable_retry`` forever."""
+    from semsearch.mapping import OccupancyGrid
+
+    data = np.zeros((80, 160), np.int8)
+    data[[0, -1], :] = 1
+    data[:, 0] = 1
+    data[:, 60:62] = 1
+    data[38:42, 60:62] = 0  # the gap, 4 cells
+    data[1:-1, 72:] = -1  # unknown beyond x = 3.6
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    pose = np.array([1.0, 2.0, 0.0])
+    retry = agent.config.unreachable_retry
+    statuses = []
+    for k in range(int(3.5 * retry / 0.1)):
+        data[1 + k % 78, 100 + k // 78] = 1  # a hit deep in the unknown: the map grows
+        grid = OccupancyGrid(data=data.copy(), resolution=0.05)
+        statuses.append(agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose,
+                                               pose_cov=np.eye(3) * 1e-6)).status)
+    first_failed = statuses.index("FAILED")
+    assert retry <= 0.1 * first_failed <= 2.0 * retry + 5.0
+    assert agent._exhausted is not None and agent._exhausted[:, 71].sum() >= 70
 
 
 def test_a_detector_that_misses_needs_its_recall_known():

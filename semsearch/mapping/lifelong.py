@@ -171,6 +171,11 @@ class MissionCoverage:
         out[inside] = arr[rc[inside, 0], rc[inside, 1]] > 0.0
         return out
 
+    def swept_window(self, grid: OccupancyGrid, rows: slice, cols: slice) -> NDArray[np.bool_]:
+        """:meth:`mask` inside one window ``grid.data[rows, cols]`` (costs the window's size,
+        unless the geometry changed)."""
+        return np.asarray(self._fit(grid)[rows, cols] > 0.0)
+
     def view(self, grid: OccupancyGrid) -> OccupancyGrid:
         """``grid`` with every cell this mission has not swept set unknown."""
         return grid.with_data(np.where(self.mask(grid), grid.data, np.int8(UNKNOWN)))

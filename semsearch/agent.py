@@ -1029,11 +1029,13 @@ class SearchAgent:
 
     def _block(self, grid: OccupancyGrid, cells: NDArray[np.bool_], now: float) -> None:
         again = self._retried
-        if again is not None and again.shape == grid.shape and np.any(cells & again):
-            self._mark_exhausted(grid, cells & again)  # out of reach at their retry too
-            cells = cells & ~again
-            if not cells.any():
-                return
+        if again is not None and again.shape == grid.shape:
+            twice = cells & again
+            if twice.any():
+                self._mark_exhausted(grid, twice)  # out of reach at their retry too
+                cells = cells & ~again
+                if not cells.any():
+                    return
         if self._blocked is not None and self._blocked[0].shape == grid.shape:
             mask, since, known = self._blocked
             self._blocked = (mask | cells, since, known)
@@ -1438,8 +1440,9 @@ class SearchAgent:
         holds the most cells this frame's scan beams cross (up to their return and
         ``visibility_range``'s far end) that the detector has not faced, a turn's
         information gain. None, so that the frontier is exhausted, when that gain is below a
-        frontier edge's size (15 cells), before the map's frontiers ran out, without camera
-        coverage or scans, or when the robot turned to about the same heading here already."""
+        frontier edge's size (``SearchParams.delta`` cells), before the map's frontiers ran
+        out, without camera coverage or scans, or when the robot turned to about the same
+        heading here already."""
         cov = self._faced_cov
         if not self._facing or cov is None or obs.scan_ranges is None or obs.scan_angles is None:
             return None
@@ -1461,7 +1464,7 @@ class SearchAgent:
         rel = np.abs(wrap_angles(ang[None, :] - ang[:, None]))
         total = (rel <= half) @ gain
         k = int(np.argmax(total))
-        if total[k] < 15.0:
+        if total[k] < self.params.delta:
             return None
         heading = float(ang[k])
         last = self._faced
@@ -1562,6 +1565,11 @@ class SearchAgent:
         )
 
     # -- control ----------------------------------------------------------------------------------
+    def _turn_rate(self, err: float) -> float:
+        """The turn rate [rad/s] in place toward a heading ``err`` [rad] away: proportional,
+        within ``max_omega``."""
+        return float(np.clip(2.0 * err, -self.config.max_omega, self.config.max_omega))
+
     def _control(self, pose: NDArray[np.float64]) -> tuple[float, float]:
         cfg = self.config
         x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
@@ -1570,8 +1578,7 @@ class SearchAgent:
             obj = self._find_object(goal.object_id)
             if obj is None:
                 return 0.0, 0.0
-            err = _wrap(math.atan2(obj.mean[1] - y, obj.mean[0] - x) - yaw)
-            return 0.0, float(np.clip(2.0 * err, -cfg.max_omega, cfg.max_omega))
+            return 0.0, self._turn_rate(_wrap(math.atan2(obj.mean[1] - y, obj.mean[0] - x) - yaw))
         path = self._path_xy
         if len(path) == 0 and self._face is not None:
             # At a frontier of the faced space: turn the detector to it, then replan.
@@ -1581,7 +1588,7 @@ class SearchAgent:
                 self._face = None
                 self._invalidate_plan()
                 return 0.0, 0.0
-            return 0.0, float(np.clip(2.0 * err, -cfg.max_omega, cfg.max_omega))
+            return 0.0, self._turn_rate(err)
         if len(path) == 0:
             return 0.0, cfg.max_omega  # nothing to follow: turn in place and look around
         d = np.hypot(path[:, 0] - x, path[:, 1] - y)

@@ -59,7 +59,9 @@ def test_a_target_behind_the_robot_in_a_room_the_scan_mapped_at_once_is_found(pr
     assert res.success, res.reason
     old, old_agent = run(closed_room(), replace(SYNC, camera_coverage=False), prior)
     assert not old.success and old_agent.status == "FAILED"
-    assert old.sim_time < res.sim_time + 60.0
+    # ... by the paper's rule, before the robot has turned to the television
+    assert old_agent.cycles[-1].reason.startswith("no frontier edge")
+    assert old.sim_time < res.sim_time
 
 
 def test_without_the_target_the_mission_ends_failed_once_the_room_is_faced(prior):
@@ -135,3 +137,23 @@ def test_until_the_maps_frontiers_run_out_the_search_is_the_papers():
     assert not any("not faced" in r for r in reasons)
     for f in ("sim_time", "path_length", "n_cycles", "success"):
         assert getattr(on, f) == getattr(off, f), f
+
+
+def test_a_coverage_view_follows_every_scan():
+    """The view is remembered for one grid between scans, and a new scan (or a new grid)
+    gives the view of what is swept now, as computed from scratch."""
+    grid = OccupancyGrid(data=np.zeros((40, 40), np.int8), resolution=0.05)
+    cov = MissionCoverage(reach=0.8, fov=0.5 * np.pi)
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    cov.update(grid, [1.0, 1.0, 0.0], angles, np.full(360, np.nan))
+    first = cov.view(grid)
+    assert cov.view(grid) is first
+    cov.update(grid, [1.0, 1.0, np.pi], angles, np.full(360, np.nan))
+    second = cov.view(grid)
+    assert np.count_nonzero(second.data == 0) > np.count_nonzero(first.data == 0)
+    fresh = MissionCoverage(reach=0.8, fov=0.5 * np.pi)
+    for yaw in (0.0, np.pi):
+        fresh.update(grid, [1.0, 1.0, yaw], angles, np.full(360, np.nan))
+    assert np.array_equal(second.data, fresh.view(grid).data)
+    other = grid.with_data(np.asarray(grid.data).copy())
+    assert cov.view(other) is not second and np.array_equal(cov.view(other).data, second.data)

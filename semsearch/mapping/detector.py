@@ -90,17 +90,6 @@ def _dirichlet_log_norm(alphas: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def _dirichlet_loglik(
-    alphas: NDArray[np.float64], L: NDArray[np.float64], log_norm: NDArray[np.float64] | None = None
-) -> NDArray[np.float64]:
-    """log Dir(L; alphas[c]) for every row c; L (..., C) normalised, returns (..., C).
-    ``log_norm``: :func:`_dirichlet_log_norm` of ``alphas`` if the caller keeps it."""
-    if log_norm is None:
-        log_norm = _dirichlet_log_norm(alphas)
-    out: NDArray[np.float64] = log_norm + np.log(L) @ (alphas - 1.0).T
-    return out
-
-
 def _inverse_digamma(y: NDArray[np.float64], n_newton: int = 6) -> NDArray[np.float64]:
     """x with digamma(x) = y (Minka 2000, Appendix C: an initial guess and Newton steps)."""
     x = np.where(y >= -2.22, np.exp(y) + 0.5, -1.0 / (y - special.digamma(1.0)))
@@ -253,7 +242,7 @@ class DirichletDetectorModel:
             raise ValueError(
                 f"confidences must have shape ({self.n_classes},), got shape {L.shape}"
             )
-        return _dirichlet_loglik(np.asarray(self.alphas), L)
+        return self._log_dirichlet(L)
 
     def update(self, prior: ArrayLike, confidences: ArrayLike) -> NDArray[np.float64]:
         """Bayes' rule for the class belief: posterior(c) proportional to p(L | c) prior(c).
@@ -298,7 +287,11 @@ class DirichletDetectorModel:
 
     def _log_likelihood_unchecked(self, confidences: NDArray[np.float64]) -> NDArray[np.float64]:
         """:meth:`log_likelihood` of a checked (C,) or (N, C) confidences array: (C,) or (N, C)."""
-        out: NDArray[np.float64] = self._log_norm + np.log(_normalise(confidences)) @ self._alphas_m1_t
+        return self._log_dirichlet(_normalise(confidences))
+
+    def _log_dirichlet(self, L: NDArray[np.float64]) -> NDArray[np.float64]:
+        """log Dir(L; alphas[c]) for every class c of normalised (..., C) outputs L."""
+        out: NDArray[np.float64] = self._log_norm + np.log(L) @ self._alphas_m1_t
         return out
 
     def _posterior(self, p: NDArray[np.float64], loglik: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -111,6 +111,10 @@ class MissionCoverage:
         self._swept: NDArray[np.float32] | None = None
         self._geometry: OccupancyGrid | None = None
         self._mark: NDArray[np.int8] | None = None
+        # view()'s last result, for the grid it was made from and the swept array's version
+        # then (one more per scan or re-fit; a replan asks for the same view per goal).
+        self._version = 0
+        self._view: tuple[OccupancyGrid, int, OccupancyGrid] | None = None
 
     def _fit(self, grid: OccupancyGrid) -> NDArray[np.float32]:
         """The swept array on ``grid``'s geometry (carried over when the geometry changed)."""
@@ -130,6 +134,7 @@ class MissionCoverage:
             swept[merge_grids(old, empty, extent="live").data == FREE] = 1.0
         self._swept, self._geometry = swept, grid
         self._mark = np.zeros(grid.shape, np.int8)
+        self._version += 1
         return swept
 
     def update(self, grid: OccupancyGrid, pose: ArrayLike, angles: Any, ranges: Any) -> None:
@@ -143,6 +148,7 @@ class MissionCoverage:
         if r.shape != ang.shape:
             raise ValueError(f"ranges must have the shape of angles {ang.shape}, got {r.shape}")
         swept = self._fit(grid)
+        self._version += 1
         keep = np.abs(np.angle(np.exp(1j * ang))) <= 0.5 * self.fov + 1e-12
         r = np.where(np.isnan(r) | (r > self.reach), self.reach, r)[keep]
         integrate_scan(swept, grid, p[:2], ang[keep] + p[2], r, self.reach,
@@ -154,6 +160,7 @@ class MissionCoverage:
         out._geometry = self._geometry
         out._swept = None if self._swept is None else self._swept.copy()
         out._mark = None if self._mark is None else self._mark.copy()
+        out._version = self._version
         return out
 
     def mask(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
@@ -178,4 +185,9 @@ class MissionCoverage:
 
     def view(self, grid: OccupancyGrid) -> OccupancyGrid:
         """``grid`` with every cell this mission has not swept set unknown."""
-        return grid.with_data(np.where(self.mask(grid), grid.data, np.int8(UNKNOWN)))
+        last = self._view
+        if last is not None and last[0] is grid and last[1] == self._version:
+            return last[2]
+        out = grid.with_data(np.where(self.mask(grid), grid.data, np.int8(UNKNOWN)))
+        self._view = (grid, self._version, out)
+        return out

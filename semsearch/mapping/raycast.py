@@ -239,7 +239,10 @@ def lines_of_sight_from(
     n = b.shape[0]
     if len(rects_uv) != n:
         raise ValueError(f"rects_uv must hold one array per segment ({n}), got {len(rects_uv)}")
-    a = np.ascontiguousarray(np.broadcast_to(_points_uv(g, "a_xy", a_xy)[:1], (n, 2)))
+    a1 = _points_uv(g, "a_xy", a_xy)
+    if a1.shape[0] != 1:
+        raise ValueError(f"a_xy must be one point (2,) [m], got {a1.shape[0]} points")
+    a = np.ascontiguousarray(np.broadcast_to(a1, (n, 2)))
     counts = [r.shape[0] for r in rects_uv]
     hi = np.cumsum(counts).astype(np.intp)
     lo = (hi - np.asarray(counts, dtype=np.intp)).astype(np.intp)

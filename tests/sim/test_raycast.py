@@ -240,6 +240,8 @@ def test_lines_of_sight_from_equals_lines_of_sight(grid, data):
         assert got.tolist() == want.tolist()
     with pytest.raises(ValueError, match="rects_uv must hold one array per segment"):
         lines_of_sight_from(grid, a, np.zeros((2, 2)) + a, [])
+    with pytest.raises(ValueError, match="a_xy must be one point"):
+        lines_of_sight_from(grid, np.stack([a, a]), b, [_rects_uv(grid, r) for r in see])
 
 
 def test_integrate_scan_marks_free_and_hit_cells():

@@ -238,6 +238,11 @@ class AgentConfig:
     unreachable_retry : float
         An object or frontier set aside as unreachable is tried again after this long [s]
         (a frontier once, if the map has grown meanwhile).
+    look_timeout : float
+        [s] a look may last: when the robot has stood at the target states of a look goal
+        this long without detecting the object (nor seeing enough of its place to rule it
+        out), the object is set aside as if out of reach (> 0, default 20). The map's lines
+        of sight and the detector's disagree near walls and corners; this bounds the wait.
     candidate_boost, candidate_radius : float
         Exploring while a likely target (p > tau) is known but out of reach, frontier
         reward at distance d [m] from it is multiplied by
@@ -285,6 +290,7 @@ class AgentConfig:
     commitment: float = 2.0
     commitment_radius: float = 1.0
     unreachable_retry: float = 30.0
+    look_timeout: float = 20.0
     candidate_boost: float = 10.0
     candidate_radius: float = 3.0
     lost_sigma: float = 2.0
@@ -303,6 +309,7 @@ class AgentConfig:
             ("detector_fov", "rad"),
             ("commitment_radius", "m"),
             ("unreachable_retry", "s"),
+            ("look_timeout", "s"),
             ("candidate_radius", "m"),
             ("lost_sigma", "m"),
             ("step_budget", "s"),
@@ -422,10 +429,65 @@ def _disk(radius_cells: float) -> NDArray[np.bool_]:
     return np.asarray(xx * xx + yy * yy <= radius_cells * radius_cells + 1e-9)
 
 
+def _seeing_states(
+    term_c: NDArray[np.bool_], reward_c: NDArray[np.float64], sees: NDArray[np.bool_], factor: int
+) -> None:
+    """Keep as target states of a look goal only the planning cells whose block of fine
+    cells holds one in ``sees``, the cells the object is seen from; the others lose their
+    reward too. In place.
+
+    The target states are the look region grown by the goal reach and coarsened with
+    ``rule="any"``: along the region's range limit that is the slack the approach range
+    leaves, but across its sides, which are lines of sight past a wall corner, it reaches
+    cells the object is hidden from.
+    """
+    R, C = np.nonzero(term_c)
+    if R.size == 0:
+        return
+    r0, c0 = int(R.min()), int(C.min())
+    window = sees[r0 * factor : (int(R.max()) + 1) * factor, c0 * factor : (int(C.max()) + 1) * factor]
+    blocks = coarsen_mask(window, factor, rule="any")
+    ok = np.zeros(R.size, dtype=bool)
+    inside = (R - r0 < blocks.shape[0]) & (C - c0 < blocks.shape[1])
+    ok[inside] = blocks[R[inside] - r0, C[inside] - c0]
+    term_c[R[~ok], C[~ok]] = False
+    reward_c[R[~ok], C[~ok]] = 0.0
+
+
+def _look_expired(
+    look: tuple[int, float] | None, goal: Goal, now: float, timeout: float, seen_now: set[int]
+) -> bool:
+    """The robot has stood at the target states of ``goal``'s object since ``look`` began
+    (object id, time), for ``timeout`` [s], and this frame brought no detection of it."""
+    if look is None or goal.status is MissionStatus.EXPLORE or look[0] != goal.object_id:
+        return False
+    return now - look[1] >= timeout and goal.object_id not in seen_now
+
+
+def _sees_from(grid: OccupancyGrid, sees: NDArray[np.bool_], pose: NDArray[np.float64]) -> bool:
+    """The robot's cell of ``grid``, or one of its eight neighbours, lies in ``sees``: the
+    robot stands where it sees the object, to the controller's stopping tolerance (it stops
+    within a cell of the point it drives to)."""
+    rc = grid.world_to_cell(np.asarray(pose[:2], dtype=np.float64)[None])[0]
+    win = sees[max(0, rc[0] - 1) : max(0, rc[0] + 2), max(0, rc[1] - 1) : max(0, rc[1] + 2)]
+    return bool(win.any())
+
+
+def _seeing_cell(
+    sees: NDArray[np.bool_], block: tuple[int, int], factor: int, cell: NDArray[np.int64]
+) -> tuple[int, int]:
+    """The fine cell of planning cell ``block`` that lies in ``sees`` nearest to ``cell``
+    (the block holds one: :func:`_seeing_states`)."""
+    r0, c0 = block[0] * factor, block[1] * factor
+    rr, cc = np.nonzero(sees[r0 : r0 + factor, c0 : c0 + factor])
+    k = int(np.argmin((rr + r0 - cell[0]) ** 2 + (cc + c0 - cell[1]) ** 2))
+    return int(rr[k]) + r0, int(cc[k]) + c0
+
+
 #: What a background replan decides, taken whole by :meth:`SearchAgent._adopt`.
 _PLAN_FIELDS = (
     "_goal", "_solution", "_mdp", "_coarse", "_path_xy", "_approach", "_plan_time", "_plan_grid",
-    "_plan_regime", "_planned", "_heading_to", "_face", "_facing",
+    "_plan_regime", "_planned", "_heading_to", "_face", "_facing", "_look",
 )
 
 
@@ -554,6 +616,12 @@ class SearchAgent:
             self._faced_cov = MissionCoverage(cfg.visibility_range[1], self._view_fov)
             self._near_faced = MissionCoverage(cfg.exhausted_radius, self._view_fov)
         self._facing = False
+        #: Whether any frame has brought a scan: the faced space is only known from scans,
+        #: so without one the mission ends by the paper's rule.
+        self._scanned = False
+        #: (object id, time) of the look under way: the robot at its target states since then.
+        self._look: tuple[int, float] | None = None
+        self._sight_memo: tuple[OccupancyGrid, tuple[int, float, float], NDArray[np.bool_]] | None = None
         self._mobility = MobilityModel.default() if mobility is None else mobility
         #: Prior existence probability of each object of the saved map at the first frame
         #: (its saved existence times the mobility model's probability that it stayed).
@@ -697,12 +765,12 @@ class SearchAgent:
             if self._status in (MissionStatus.DONE, MissionStatus.FAILED):
                 return self._stop_command()
         if obs.scan_ranges is not None and obs.scan_angles is not None:
+            # A frame without a scan (a dropped message) adds nothing to what was faced.
+            self._scanned = True
             self._near.update(grid, pose, obs.scan_angles, obs.scan_ranges)
             if self._faced_cov is not None and self._near_faced is not None:
                 self._faced_cov.update(grid, pose, obs.scan_angles, obs.scan_ranges)
                 self._near_faced.update(grid, pose, obs.scan_angles, obs.scan_ranges)
-        else:
-            self._faced_cov = self._near_faced = None  # no scans: the map's frontiers only
         if self._job is None and self._should_replan(obs, grid, pose):
             self._exhaust_seen_frontiers(grid)
             if self.config.synchronous:
@@ -933,9 +1001,10 @@ class SearchAgent:
         return None
 
     def _in_region(self, obj: Any) -> bool:
-        """The robot's cell lies in the visibility region of ``obj`` on the map, for the
-        candidates the planner sends the robot to look at (p > tau): where it stands
-        looking, the existence filter must count what it does not see."""
+        """The robot's cell (or a neighbour, :func:`_sees_from`) lies in the visibility
+        region of ``obj`` on the map, for the candidates the planner sends the robot to look
+        at (p > tau): where it stands looking, the existence filter must count what it does
+        not see."""
         fused = self._fused
         if fused is None:
             return False
@@ -945,10 +1014,33 @@ class SearchAgent:
         rc = grid.world_to_cell(self._pose[:2])[0]
         if not grid.cell_inside(rc[None])[0]:
             return False
+        return _sees_from(grid, self._sight_region(obj, grid), self._pose)
+
+    def _sight_region(self, obj: Any, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """The cells of ``grid`` from which the robot sees ``obj`` on the map: its visibility
+        region over ``visibility_range`` (for an object of an earlier mission's map, the
+        region in which unknown cells near it do not hide it, as :meth:`_look_again` plans
+        with). The existence filter counts a miss where the robot stands in it, and a look
+        goal's target states stand in it. Remembered for the last grid and object."""
+        key = (int(obj.id), float(obj.mean[0]), float(obj.mean[1]))
+        memo = self._sight_memo
+        if memo is not None and memo[0] is grid and memo[1] == key:
+            return memo[2]
         d_min, d_max = self.config.visibility_range
         if obj.id in self.remembered_existence:  # lifelong: as _look_again placed the robot
-            return bool(remembered_visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
-        return bool(visibility_region(grid, obj.mean, d_min, d_max)[rc[0], rc[1]])
+            region = remembered_visibility_region(grid, obj.mean, d_min, d_max)
+        else:
+            region = visibility_region(grid, obj.mean, d_min, d_max)
+        self._sight_memo = (grid, key, region)
+        return region
+
+    def _look_region(self, goal: Goal, grid: OccupancyGrid) -> NDArray[np.bool_] | None:
+        """For a goal that sends the robot to look at an object (not EXPLORE), the cells it
+        sees the object from (:meth:`_sight_region`); None for exploration."""
+        if goal.status is MissionStatus.EXPLORE or goal.object_id is None:
+            return None
+        obj = self._find_object(goal.object_id)
+        return None if obj is None else self._sight_region(obj, grid)
 
     def _invalidate_plan(self) -> None:
         """Replan at the next step (also after a background replan that started before)."""
@@ -1105,6 +1197,11 @@ class SearchAgent:
             self._plan_grid = grid
         if self._goal is not None and self._goal.status is MissionStatus.EXPLORE and len(self._path_xy):
             if float(np.hypot(*(self._path_xy[-1] - pose[:2]))) < 0.5 * self.config.lookahead:
+                return True
+        elif self._goal is not None and len(self._path_xy):
+            # A look goal's path ends where the controller stops (within 0.05 m): there the
+            # robot turns to the object, which the next plan says.
+            if float(np.hypot(*(self._path_xy[-1] - pose[:2]))) < 0.05:
                 return True
         return False
 
@@ -1285,7 +1382,9 @@ class SearchAgent:
             # Nowhere to go yet (the map is too small): turn in place to see more.
             self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "no free planning cell")
             return
+        look, self._look = self._look, None  # kept only by a replan that finds the robot still looking
         refined = False
+        grown = False  # a look goal's target states grown by the goal reach (no seeing one reachable)
         for _attempt in range(_MAX_GOAL_ATTEMPTS):
             goal = select_goal(
                 self._goal_map(),
@@ -1343,7 +1442,8 @@ class SearchAgent:
                     "the pose lies outside the known free space of the map; looking around",
                 )
                 return
-            if goal.status is MissionStatus.FAILED and self._faced_cov is not None and not self._facing:
+            if (goal.status is MissionStatus.FAILED and self._faced_cov is not None and self._scanned
+                    and not self._facing):
                 # No frontier of the map is left, but the scan maps more than the camera
                 # sees: search the space the detector has not faced before giving up.
                 self._facing = True
@@ -1357,9 +1457,33 @@ class SearchAgent:
             if goal.status is MissionStatus.EXPLORE:
                 goal = self._toward_candidates(self._committed(goal, grid), grid)
             reward_c, term_c = self._project(goal, factor, free, grid.resolution)
+            sees = None if grown else self._look_region(goal, grid)
+            if sees is not None:
+                _seeing_states(term_c, reward_c, sees, factor)
             mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
             s0 = mdp.state_of(coarse.world_to_cell(pose[:2])[0], snap=True)
             at_goal = bool(mdp.terminal[s0])
+            if at_goal and _look_expired(look, goal, obs.time, self.config.look_timeout, self._seen_now):
+                # Stood looking for look_timeout without a detection or the misses that
+                # would tell it is not there: set it aside (tried again after
+                # unreachable_retry), as an object out of reach.
+                self._set_unreachable(goal.object_id, obs.time)  # type: ignore[arg-type]
+                self._record(obs, t0, 0.0, None, "looked for look_timeout without seeing it: set aside")
+                continue
+            if at_goal and goal.status is not MissionStatus.EXPLORE:
+                # The look begins when the robot first reaches the goal's target states.
+                same = look is not None and look[0] == goal.object_id
+                self._look = look if same else (int(goal.object_id), float(obs.time))  # type: ignore[arg-type]
+            if at_goal and sees is not None and not _sees_from(grid, sees, pose):
+                # The robot's planning cell holds cells that see the object, the robot's own
+                # does not (a wall corner cuts the view): step to the nearest that does.
+                block = (int(mdp.cells[s0][0]), int(mdp.cells[s0][1]))
+                cell = _seeing_cell(sees, block, factor, grid.world_to_cell(pose[None, :2])[0])
+                self._status = goal.status
+                self._mdp = mdp
+                self._set_plan(goal, None, coarse, grid.cell_to_world(np.array([cell])), obs, grid, t0, 0.0,
+                               "in a planning cell that sees the object; stepping to where it does")
+                return
             if at_goal and goal.status is MissionStatus.EXPLORE:
                 # Standing at a frontier that is still there: it cannot be explored from here.
                 near = _near(grid, goal.target_mask, pose, cfg.exhausted_radius)
@@ -1403,6 +1527,14 @@ class SearchAgent:
                 factor = max(1, factor // 2)
                 coarse, free = planning_grid(grid, cfg.robot_radius + cfg.clearance, factor, rule="center")
                 self._record(obs, t0, solve_time, sol, "no reachable reward on this planning grid; refining")
+                continue
+            if sol.values[s0] <= 0.0 and sees is not None:
+                # No planning cell the map sees the object from is reachable: the target
+                # states grown by the goal reach, as the detector may see more than the
+                # map's conservative lines of sight (look_timeout bounds the look).
+                grown = True
+                self._record(obs, t0, solve_time, sol,
+                             "no reachable cell the object is seen from; growing the region")
                 continue
             if sol.values[s0] <= 0.0:
                 # No reward reachable from here.

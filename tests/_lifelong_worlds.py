@@ -46,6 +46,27 @@ def row_house(res: float = 0.05) -> World:
     )
 
 
+def corner_room(res: float = 0.05) -> World:
+    """4 m x 4 m, split by a partition at x = 2 m from the south wall up to y = 2.5 m; a
+    television on the floor at (1, 1), west of the partition. East of it the television
+    is seen only over the partition's end: from (2.5, y) for y above about 3.2 m."""
+    n = round(4.0 / res)
+    xs = (np.arange(n) + 0.5) * res
+    X, Y = np.meshgrid(xs, xs)
+    occ = np.zeros((n, n), np.int8)
+    occ[(X < 0.1) | (X > 3.9) | (Y < 0.1) | (Y > 3.9)] = 1
+    occ[(np.abs(X - 2.0) < 0.06) & (Y < 2.5)] = 1
+    rooms = np.where(occ == 0, 1, 0).astype(np.int32)
+    return World(
+        occupancy=OccupancyGrid(data=occ, resolution=res),
+        rooms=rooms,
+        room_types={1: "LivingRoom"},
+        objects=(WorldObject(id=1, cls="Television", xy=(1.0, 1.0), size=(0.1, 0.6), room_id=1),),
+        doors=np.zeros((0, 2, 2)),
+        name="corner_room",
+    )
+
+
 def saved_map(world: World, *, last_seen: float = 0.0) -> FusedMap:
     """The map a mission that saw everything would have saved: the true grid and one
     object per true object, certain of its class, at its true position."""

@@ -480,3 +480,66 @@ def test_the_controllers_disk_check_matches_a_brute_force_over_the_whole_map(see
     t = np.clip(((pts - a) @ (b - a)) / max(float((b - a) @ (b - a)), 1e-12), 0.0, 1.0)
     gap = np.hypot(*(pts - (a + t[:, None] * (b - a))).T) - 0.025
     assert agent._disk_clear(x0, y0, x1, y1) == bool(np.all(gap > agent.config.robot_radius))
+
+
+@given(
+    st.integers(1, 5),
+    st.integers(1, 6),
+    st.integers(1, 6),
+    st.randoms(use_true_random=False),
+)
+def test_the_target_states_of_a_look_goal_are_those_that_hold_a_cell_seeing_the_object(factor, hc, wc, rnd):
+    """_seeing_states against a loop over the planning cells: a target state stays one
+    (and keeps its reward) exactly when a fine cell of its block lies in the sight
+    region; a state outside the targets keeps its reward. _seeing_cell picks the block's
+    sight cell nearest a given cell, by brute force."""
+    from semsearch.agent import _seeing_cell, _seeing_states
+
+    rs = np.random.default_rng(rnd.randint(0, 2**32 - 1))
+    h, w = hc * factor - rs.integers(0, factor), wc * factor - rs.integers(0, factor)
+    sees = rs.random((h, w)) < 0.3
+    term = rs.random((hc, wc)) < 0.6
+    reward = rs.random((hc, wc))
+    t2, r2 = term.copy(), reward.copy()
+    _seeing_states(t2, r2, sees, factor)
+    cell = np.array([rs.integers(0, h), rs.integers(0, w)])
+    for R in range(hc):
+        for C in range(wc):
+            block = sees[R * factor : (R + 1) * factor, C * factor : (C + 1) * factor]
+            keep = bool(term[R, C]) and bool(block.any())
+            assert t2[R, C] == keep
+            assert r2[R, C] == (reward[R, C] if keep or not term[R, C] else 0.0)
+            if block.any():
+                got = _seeing_cell(sees, (R, C), factor, cell)
+                assert sees[got]
+                assert R * factor <= got[0] < (R + 1) * factor and C * factor <= got[1] < (C + 1) * factor
+                best = min((R * factor + r - cell[0]) ** 2 + (C * factor + c - cell[1]) ** 2
+                           for r, c in zip(*np.nonzero(block)))
+                assert (got[0] - cell[0]) ** 2 + (got[1] - cell[1]) ** 2 == best
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])
+def test_look_timeout_is_validated(bad):
+    with pytest.raises(ValueError, match="look_timeout"):
+        AgentConfig(look_timeout=bad)
+
+
+def test_a_look_expires_after_look_timeout_without_a_detection_of_its_object():
+    """_look_expired: only for the object the look began at, only after ``timeout`` of it,
+    never while the object is detected this frame, never for exploration."""
+    import numpy as _np
+
+    from semsearch.agent import _look_expired
+    from semsearch.planning import Goal, MissionStatus
+
+    look = Goal(status=MissionStatus.REDUCE_UNCERTAINTY, object_id=3, object_probability=0.9,
+                target_mask=_np.zeros((2, 2), bool), reward=_np.zeros((2, 2)), reason="look")
+    explore = Goal(status=MissionStatus.EXPLORE, object_id=None, object_probability=0.0,
+                   target_mask=_np.zeros((2, 2), bool), reward=_np.zeros((2, 2)),
+                   reason="explore")
+    assert _look_expired((3, 10.0), look, 30.0, 20.0, set())
+    assert not _look_expired((3, 10.0), look, 29.9, 20.0, set())
+    assert not _look_expired((3, 10.0), look, 30.0, 20.0, {3})  # in view now
+    assert not _look_expired((4, 10.0), look, 30.0, 20.0, set())  # began at another object
+    assert not _look_expired(None, look, 30.0, 20.0, set())
+    assert not _look_expired((3, 10.0), explore, 30.0, 20.0, set())

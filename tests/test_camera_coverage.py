@@ -157,3 +157,36 @@ def test_a_coverage_view_follows_every_scan():
     assert np.array_equal(second.data, fresh.view(grid).data)
     other = grid.with_data(np.asarray(grid.data).copy())
     assert cov.view(other) is not second and np.array_equal(cov.view(other).data, second.data)
+
+
+def run_dropping_scans(world, config, prior, drop, budget=120.0, seed=0):
+    """:func:`run`, with the scan taken out of the frames whose index ``drop`` accepts."""
+    sim = Simulator(world, (1.8, 1.5, 0.0), rng=seed, target="Television", classes=CLASSES, time_budget=budget)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=seed, config=config)
+    obs = sim.reset(seed=seed)
+    k = 0
+    while True:
+        if drop(k):
+            obs = replace(obs, scan_ranges=None, scan_angles=None)
+        obs, info = sim.step(agent.step(obs))
+        k += 1
+        if info["terminated"] or info["truncated"]:
+            return sim.result(), agent
+
+
+def test_a_frame_without_a_scan_does_not_end_camera_coverage(prior):
+    """A dropped scan message (frame 3 here) adds nothing to the faced space, and the
+    robot still turns to the television behind it once the scan's frontiers are gone."""
+    res, agent = run_dropping_scans(closed_room(), SYNC, prior, drop=lambda k: k == 3)
+    assert res.success, res.reason
+    assert agent._faced_cov is not None
+
+
+def test_without_any_scan_the_mission_ends_by_the_papers_rule(prior):
+    """Never a scan: what the detector faced is unknown, so the faced space is not
+    explored and the mission ends FAILED when the map's frontiers run out (the
+    television behind the robot is not found: the same end as camera_coverage=False)."""
+    res, agent = run_dropping_scans(closed_room(), SYNC, prior, drop=lambda k: True)
+    assert agent.status == "FAILED" and not res.success
+    assert not agent._facing
+    assert agent.cycles[-1].reason.startswith("no frontier edge")

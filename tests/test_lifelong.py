@@ -19,7 +19,7 @@ from semsearch.mapping import FusedMap
 from semsearch.mapping.mobility import DAY, MobilityModel
 from semsearch.prior import SemanticPrior
 from semsearch.sim import Simulator
-from tests._lifelong_worlds import CLASSES, row_house, saved_map
+from tests._lifelong_worlds import CLASSES, corner_room, row_house, saved_map
 
 TV_XY = np.array([11.6, 1.5])
 
@@ -131,3 +131,31 @@ def test_run_episode_rejects_bad_lifelong_arguments():
     with pytest.raises(ValueError, match="map_age must be a finite time >= 0"):
         run_episode(world, (1.0, 1.5, 0.0), "Television", classes=CLASSES, fused_map=saved_map(world),
                     map_age=-1.0)
+
+
+def test_a_look_goal_never_stops_the_robot_where_a_wall_corner_hides_the_object(prior):
+    """The robot starts 0.2 m outside the television's visibility region, which a
+    partition's end bounds: within the goal reach of the region, so its planning cell was
+    a target state of the look goal, and it stood there for the whole mission (the
+    television hidden, so neither a detection nor a miss ever came). A look goal's
+    target states are planning cells whose centre sees the object, and the robot stops
+    only where its own cell does: it steps into view and declares."""
+    world = corner_room()
+    start = (2.5, 3.0, math.atan2(-2.0, -1.5))  # facing the television, behind the partition
+    sim = Simulator(world, start, rng=0, target="Television", classes=CLASSES, time_budget=60.0,
+                    known_map=world.occupancy)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, fused_map=saved_map(world), config=config())
+    obs = sim.reset(seed=0)
+    stood_hidden = 0
+    while True:
+        cmd = agent.step(obs)
+        obj = agent._find_object(0)
+        if agent.cycles[-1].reason == "in the visibility region" and obj is not None:
+            stood_hidden += not agent._in_region(obj)
+        obs, info = sim.step(cmd)
+        if info["terminated"] or info["truncated"]:
+            break
+    res = sim.result()
+    assert res.success, res.reason
+    assert res.sim_time < 30.0
+    assert stood_hidden == 0

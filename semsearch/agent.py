@@ -109,7 +109,7 @@ from semsearch.mapping import (
 )
 from semsearch.mapping.existence import ExistenceFilter, ExistenceModel
 from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, frontier_cells_at, wall_leak_cells
-from semsearch.mapping.grid import merge_grids
+from semsearch.mapping.grid import OCCUPIED, merge_grids
 from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
 from semsearch.mapping.mobility import MobilityModel
 from semsearch.mapping.objects import _init as _init_object_position
@@ -130,9 +130,12 @@ from semsearch.planning.warmup import start_warm_up
 from semsearch.types import Command, Declaration, Observation
 
 if TYPE_CHECKING:
-    from scipy import ndimage
+    from scipy import ndimage, sparse
+    from scipy.sparse import csgraph
 else:  # imported at the first plan (import semsearch.agent stays light)
     ndimage = lazy_module("scipy.ndimage")
+    sparse = lazy_module("scipy.sparse")
+    csgraph = lazy_module("scipy.sparse.csgraph")
 
 # The kernels of the first plan compile (or load from numba's cache) in a background thread
 # while the program loads its map and waits for frames (SEMSEARCH_WARMUP=0 turns it off).
@@ -238,11 +241,6 @@ class AgentConfig:
     unreachable_retry : float
         An object or frontier set aside as unreachable is tried again after this long [s]
         (a frontier once, if the map has grown meanwhile).
-    look_timeout : float
-        [s] a look may last: when the robot has stood at the target states of a look goal
-        this long without detecting the object (nor seeing enough of its place to rule it
-        out), the object is set aside as if out of reach (> 0, default 20). The map's lines
-        of sight and the detector's disagree near walls and corners; this bounds the wait.
     candidate_boost, candidate_radius : float
         Exploring while a likely target (p > tau) is known but out of reach, frontier
         reward at distance d [m] from it is multiplied by
@@ -290,7 +288,6 @@ class AgentConfig:
     commitment: float = 2.0
     commitment_radius: float = 1.0
     unreachable_retry: float = 30.0
-    look_timeout: float = 20.0
     candidate_boost: float = 10.0
     candidate_radius: float = 3.0
     lost_sigma: float = 2.0
@@ -309,7 +306,6 @@ class AgentConfig:
             ("detector_fov", "rad"),
             ("commitment_radius", "m"),
             ("unreachable_retry", "s"),
-            ("look_timeout", "s"),
             ("candidate_radius", "m"),
             ("lost_sigma", "m"),
             ("step_budget", "s"),
@@ -393,6 +389,20 @@ def _wrap(a: float) -> float:
     return float(wrap_angles(a))
 
 
+def _reaches_terminal(mdp: GridMDP, s0: int) -> bool:
+    """Whether a terminal state of ``mdp`` can be reached from state ``s0`` (breadth-first
+    over the intended moves; slips only add moves between neighbours)."""
+    if mdp.terminal[s0]:
+        return True
+    n = mdp.n_states
+    succ = np.asarray(mdp.next_state)[:, :, 0].reshape(-1)
+    graph = sparse.csr_matrix(
+        (np.ones(succ.size, dtype=np.int8), (np.repeat(np.arange(n), mdp.next_state.shape[1]), succ)),
+        shape=(n, n))
+    order = csgraph.breadth_first_order(graph, s0, directed=True, return_predecessors=False)
+    return bool(np.asarray(mdp.terminal)[order].any())
+
+
 def _first_loop_cut(cells: NDArray[np.intp]) -> NDArray[np.intp]:
     """The path up to (excluding) its first revisited cell: an unconverged greedy policy
     can cycle, and the controller should not be sent round the loop."""
@@ -454,16 +464,6 @@ def _seeing_states(
     reward_c[R[~ok], C[~ok]] = 0.0
 
 
-def _look_expired(
-    look: tuple[int, float] | None, goal: Goal, now: float, timeout: float, seen_now: set[int]
-) -> bool:
-    """The robot has stood at the target states of ``goal``'s object since ``look`` began
-    (object id, time), for ``timeout`` [s], and this frame brought no detection of it."""
-    if look is None or goal.status is MissionStatus.EXPLORE or look[0] != goal.object_id:
-        return False
-    return now - look[1] >= timeout and goal.object_id not in seen_now
-
-
 def _sees_from(grid: OccupancyGrid, sees: NDArray[np.bool_], pose: NDArray[np.float64]) -> bool:
     """The robot's cell of ``grid``, or one of its eight neighbours, lies in ``sees``: the
     robot stands where it sees the object, to the controller's stopping tolerance (it stops
@@ -474,20 +474,38 @@ def _sees_from(grid: OccupancyGrid, sees: NDArray[np.bool_], pose: NDArray[np.fl
 
 
 def _seeing_cell(
-    sees: NDArray[np.bool_], block: tuple[int, int], factor: int, cell: NDArray[np.int64]
+    sees: NDArray[np.bool_],
+    block: tuple[int, int],
+    factor: int,
+    cell: NDArray[np.int64],
+    data: NDArray[np.int8] | None = None,
+    radius: float = 0.0,
 ) -> tuple[int, int]:
     """The fine cell of planning cell ``block`` that lies in ``sees`` nearest to ``cell``
-    (the block holds one: :func:`_seeing_states`)."""
+    (the block holds one: :func:`_seeing_states`), among those farther than ``radius``
+    [cells] from every occupied cell of ``data`` (the map's cells, of the same shape; the
+    robot fits there) when there are any: a planning cell's centre is clear of obstacles, its corners
+    need not be."""
     r0, c0 = block[0] * factor, block[1] * factor
     rr, cc = np.nonzero(sees[r0 : r0 + factor, c0 : c0 + factor])
-    k = int(np.argmin((rr + r0 - cell[0]) ** 2 + (cc + c0 - cell[1]) ** 2))
-    return int(rr[k]) + r0, int(cc[k]) + c0
+    rr, cc = rr + r0, cc + c0
+    if data is not None and radius > 0.0:
+        pad = math.ceil(radius)
+        wr0, wc0 = max(0, r0 - pad), max(0, c0 - pad)
+        orr, occ = np.nonzero(data[wr0 : r0 + factor + pad, wc0 : c0 + factor + pad] == OCCUPIED)
+        if orr.size:
+            d2 = (rr[:, None] - orr[None, :] - wr0) ** 2 + (cc[:, None] - occ[None, :] - wc0) ** 2
+            fits = d2.min(axis=1) > radius * radius
+            if fits.any():
+                rr, cc = rr[fits], cc[fits]
+    k = int(np.argmin((rr - cell[0]) ** 2 + (cc - cell[1]) ** 2))
+    return int(rr[k]), int(cc[k])
 
 
 #: What a background replan decides, taken whole by :meth:`SearchAgent._adopt`.
 _PLAN_FIELDS = (
     "_goal", "_solution", "_mdp", "_coarse", "_path_xy", "_approach", "_plan_time", "_plan_grid",
-    "_plan_regime", "_planned", "_heading_to", "_face", "_facing", "_look",
+    "_plan_regime", "_planned", "_heading_to", "_face", "_facing", "_grown_look",
 )
 
 
@@ -619,8 +637,10 @@ class SearchAgent:
         #: Whether any frame has brought a scan: the faced space is only known from scans,
         #: so without one the mission ends by the paper's rule.
         self._scanned = False
-        #: (object id, time) of the look under way: the robot at its target states since then.
-        self._look: tuple[int, float] | None = None
+        #: A look goal whose target states were grown by the goal reach (no cell the map
+        #: sees its object from was reachable): (object id, planning grid, target states).
+        #: Standing in them the robot looks, so the existence filter counts its misses.
+        self._grown_look: tuple[int, OccupancyGrid, NDArray[np.bool_]] | None = None
         self._sight_memo: tuple[OccupancyGrid, tuple[int, float, float], NDArray[np.bool_]] | None = None
         self._mobility = MobilityModel.default() if mobility is None else mobility
         #: Prior existence probability of each object of the saved map at the first frame
@@ -1002,18 +1022,29 @@ class SearchAgent:
 
     def _in_region(self, obj: Any) -> bool:
         """The robot's cell (or a neighbour, :func:`_sees_from`) lies in the visibility
-        region of ``obj`` on the map, for the candidates the planner sends the robot to look
-        at (p > tau): where it stands looking, the existence filter must count what it does
-        not see."""
+        region of ``obj`` on the map, for the object of the look goal under way and the
+        candidates the planner may send the robot to look at (p > tau), or, for the object
+        of a look goal whose target states were grown by the goal reach, its planning cell
+        is one of them: where it stands looking, the existence filter must count what it
+        does not see (so a look ends, by a detection or by the belief falling, wherever the
+        planner put the robot)."""
         fused = self._fused
         if fused is None:
             return False
-        if obj.existence * float(np.sum(obj.class_probs[self._target_cols])) <= self.params.tau:
+        goal = self._goal
+        looking = goal is not None and goal.status is not MissionStatus.EXPLORE and goal.object_id == obj.id
+        p_target = obj.existence * float(np.sum(obj.class_probs[self._target_cols]))
+        if not looking and p_target <= self.params.tau:
             return False
         grid = fused.grid
         rc = grid.world_to_cell(self._pose[:2])[0]
         if not grid.cell_inside(rc[None])[0]:
             return False
+        grown = self._grown_look
+        if grown is not None and grown[0] == obj.id:
+            cc = grown[1].world_to_cell(self._pose[None, :2])[0]
+            if grown[1].cell_inside(cc[None])[0] and grown[2][cc[0], cc[1]]:
+                return True
         return _sees_from(grid, self._sight_region(obj, grid), self._pose)
 
     def _sight_region(self, obj: Any, grid: OccupancyGrid) -> NDArray[np.bool_]:
@@ -1382,10 +1413,10 @@ class SearchAgent:
             # Nowhere to go yet (the map is too small): turn in place to see more.
             self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0, "no free planning cell")
             return
-        look, self._look = self._look, None  # kept only by a replan that finds the robot still looking
         refined = False
         grown = False  # a look goal's target states grown by the goal reach (no seeing one reachable)
         for _attempt in range(_MAX_GOAL_ATTEMPTS):
+            self._grown_look = None
             goal = select_goal(
                 self._goal_map(),
                 self.target,
@@ -1463,22 +1494,14 @@ class SearchAgent:
             mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
             s0 = mdp.state_of(coarse.world_to_cell(pose[:2])[0], snap=True)
             at_goal = bool(mdp.terminal[s0])
-            if at_goal and _look_expired(look, goal, obs.time, self.config.look_timeout, self._seen_now):
-                # Stood looking for look_timeout without a detection or the misses that
-                # would tell it is not there: set it aside (tried again after
-                # unreachable_retry), as an object out of reach.
-                self._set_unreachable(goal.object_id, obs.time)  # type: ignore[arg-type]
-                self._record(obs, t0, 0.0, None, "looked for look_timeout without seeing it: set aside")
-                continue
-            if at_goal and goal.status is not MissionStatus.EXPLORE:
-                # The look begins when the robot first reaches the goal's target states.
-                same = look is not None and look[0] == goal.object_id
-                self._look = look if same else (int(goal.object_id), float(obs.time))  # type: ignore[arg-type]
+            if grown and goal.object_id is not None:
+                self._grown_look = (int(goal.object_id), coarse, term_c)
             if at_goal and sees is not None and not _sees_from(grid, sees, pose):
                 # The robot's planning cell holds cells that see the object, the robot's own
                 # does not (a wall corner cuts the view): step to the nearest that does.
                 block = (int(mdp.cells[s0][0]), int(mdp.cells[s0][1]))
-                cell = _seeing_cell(sees, block, factor, grid.world_to_cell(pose[None, :2])[0])
+                cell = _seeing_cell(sees, block, factor, grid.world_to_cell(pose[None, :2])[0],
+                                    grid.data, cfg.robot_radius / grid.resolution)
                 self._status = goal.status
                 self._mdp = mdp
                 self._set_plan(goal, None, coarse, grid.cell_to_world(np.array([cell])), obs, grid, t0, 0.0,
@@ -1519,7 +1542,12 @@ class SearchAgent:
                 rng=self._rng,
             )
             solve_time = _time.perf_counter() - ts
-            if sol.values[s0] <= 0.0 and factor > 1 and not refined:
+            # A look goal is reachable when one of its target states is: a positive value
+            # alone may be reward paid on arrival in cells next to an object the robot can
+            # never see (a closet's wall), which the robot would circle for the mission.
+            dead = sol.values[s0] <= 0.0 or (
+                goal.status is not MissionStatus.EXPLORE and not _reaches_terminal(mdp, s0))
+            if dead and factor > 1 and not refined:
                 # No reward reachable on this planning grid: a passage the robot fits
                 # through may be lost to its coarse cells (a doorway off their alignment).
                 # Ask again on a grid of half the cell size before setting the goal aside.
@@ -1528,15 +1556,16 @@ class SearchAgent:
                 coarse, free = planning_grid(grid, cfg.robot_radius + cfg.clearance, factor, rule="center")
                 self._record(obs, t0, solve_time, sol, "no reachable reward on this planning grid; refining")
                 continue
-            if sol.values[s0] <= 0.0 and sees is not None:
+            if dead and sees is not None:
                 # No planning cell the map sees the object from is reachable: the target
                 # states grown by the goal reach, as the detector may see more than the
-                # map's conservative lines of sight (look_timeout bounds the look).
+                # map's conservative lines of sight; standing in them the robot looks, and
+                # the existence filter counts what it does not see (_in_region).
                 grown = True
                 self._record(obs, t0, solve_time, sol,
                              "no reachable cell the object is seen from; growing the region")
                 continue
-            if sol.values[s0] <= 0.0:
+            if dead:
                 # No reward reachable from here.
                 if goal.status is MissionStatus.REDUCE_UNCERTAINTY and goal.object_id is not None:
                     self._set_unreachable(goal.object_id, obs.time)
@@ -1552,6 +1581,7 @@ class SearchAgent:
             self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
             return
         # Every goal tried this cycle was set aside; turn in place and try again next cycle.
+        self._grown_look = None
         self._set_plan(
             None,
             None,

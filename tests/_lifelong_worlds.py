@@ -76,3 +76,25 @@ def saved_map(world: World, *, last_seen: float = 0.0) -> FusedMap:
         for k, o in enumerate(world.objects)
     )
     return FusedMap.fuse(world.occupancy, objs, world.rooms, classes=CLASSES, stamp=last_seen)
+
+
+def closet_room(res: float = 0.05) -> World:
+    """4 m x 4 m with a closed closet in its south-west corner: walls one cell thick at
+    x = 0.8 m and y = 0.8 m around a television on the floor at (0.45, 0.45). No cell the
+    robot can reach sees it (the closet's door is shut)."""
+    n = round(4.0 / res)
+    xs = (np.arange(n) + 0.5) * res
+    X, Y = np.meshgrid(xs, xs)
+    occ = np.zeros((n, n), np.int8)
+    occ[(X < 0.1) | (X > 3.9) | (Y < 0.1) | (Y > 3.9)] = 1
+    occ[((np.abs(X - 0.8) < 0.025 + 1e-9) & (Y < 0.825)) | ((np.abs(Y - 0.8) < 0.025 + 1e-9) & (X < 0.825))] = 1
+    rooms = np.ones((n, n), np.int32)
+    rooms[occ == 1] = 0
+    return World(
+        occupancy=OccupancyGrid(data=occ, resolution=res),
+        rooms=rooms,
+        room_types={1: "LivingRoom"},
+        objects=(WorldObject(id=1, cls="Television", xy=(0.45, 0.45), size=(0.1, 0.3), room_id=1),),
+        doors=np.zeros((0, 2, 2)),
+        name="closet_room",
+    )

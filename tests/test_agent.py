@@ -518,28 +518,68 @@ def test_the_target_states_of_a_look_goal_are_those_that_hold_a_cell_seeing_the_
                 assert (got[0] - cell[0]) ** 2 + (got[1] - cell[1]) ** 2 == best
 
 
-@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])
-def test_look_timeout_is_validated(bad):
-    with pytest.raises(ValueError, match="look_timeout"):
-        AgentConfig(look_timeout=bad)
+@given(st.integers(2, 9), st.integers(2, 9), st.randoms(use_true_random=False))
+def test_a_terminal_is_reachable_exactly_when_a_grid_search_finds_one(h, w, rnd):
+    """_reaches_terminal against a breadth-first search over the free cells' 8-neighbours
+    (the MDP's intended moves, which cut no corner), on random grids with random terminals."""
+    from collections import deque
+
+    from semsearch.agent import _reaches_terminal
+    from semsearch.planning import GridMDP
+
+    rs = np.random.default_rng(rnd.randint(0, 2**32 - 1))
+    free = rs.random((h, w)) < 0.55
+    if not free.any():
+        free[0, 0] = True
+    term = free & (rs.random((h, w)) < 0.1)
+    mdp = GridMDP.from_grid(free, np.where(term, 1.0, 0.01), term, 0.2)
+    starts = np.argwhere(free)
+    start = tuple(int(v) for v in starts[rs.integers(0, len(starts))])
+    seen, todo, found = {start}, deque([start]), False
+    while todo:
+        r, c = todo.popleft()
+        if term[r, c]:
+            found = True
+            break
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                q = (r + dr, c + dc)
+                inside = (dr or dc) and 0 <= q[0] < h and 0 <= q[1] < w
+                # no corner cutting: a diagonal needs both orthogonal neighbours free
+                if inside and free[q] and free[r + dr, c] and free[r, c + dc] and q not in seen:
+                    seen.add(q)
+                    todo.append(q)
+    assert _reaches_terminal(mdp, mdp.state_of(start)) == found
 
 
-def test_a_look_expires_after_look_timeout_without_a_detection_of_its_object():
-    """_look_expired: only for the object the look began at, only after ``timeout`` of it,
-    never while the object is detected this frame, never for exploration."""
-    import numpy as _np
+@given(st.integers(2, 5), st.randoms(use_true_random=False))
+def test_the_seeing_cell_a_robot_steps_to_is_clear_of_obstacles_when_one_is(factor, rnd):
+    """_seeing_cell with the map's cells: among the block's sight cells farther than the
+    radius from every occupied cell, the nearest (brute force); the nearest of all when no
+    sight cell is that clear."""
+    from semsearch.agent import _seeing_cell
 
-    from semsearch.agent import _look_expired
-    from semsearch.planning import Goal, MissionStatus
+    rs = np.random.default_rng(rnd.randint(0, 2**32 - 1))
+    n = 4 * factor
+    sees = rs.random((n, n)) < 0.4
+    data = np.where(rs.random((n, n)) < 0.05, 1, 0).astype(np.int8)
+    radius = float(rs.uniform(0.5, 2.5))
+    block = (int(rs.integers(0, 4)), int(rs.integers(0, 4)))
+    r0, c0 = block[0] * factor, block[1] * factor
+    cand = [(r, c) for r in range(r0, r0 + factor) for c in range(c0, c0 + factor) if sees[r, c]]
+    if not cand:
+        return
+    cell = np.array([rs.integers(0, n), rs.integers(0, n)])
+    occ = np.argwhere(data == 1)
+    clear = [q for q in cand if not len(occ) or np.min(np.sum((occ - q) ** 2, axis=1)) > radius**2]
+    pool = clear or cand
+    best = min((r - cell[0]) ** 2 + (c - cell[1]) ** 2 for r, c in pool)
+    got = _seeing_cell(sees, block, factor, cell, data, radius)
+    assert got in pool
+    assert (got[0] - cell[0]) ** 2 + (got[1] - cell[1]) ** 2 == best
 
-    look = Goal(status=MissionStatus.REDUCE_UNCERTAINTY, object_id=3, object_probability=0.9,
-                target_mask=_np.zeros((2, 2), bool), reward=_np.zeros((2, 2)), reason="look")
-    explore = Goal(status=MissionStatus.EXPLORE, object_id=None, object_probability=0.0,
-                   target_mask=_np.zeros((2, 2), bool), reward=_np.zeros((2, 2)),
-                   reason="explore")
-    assert _look_expired((3, 10.0), look, 30.0, 20.0, set())
-    assert not _look_expired((3, 10.0), look, 29.9, 20.0, set())
-    assert not _look_expired((3, 10.0), look, 30.0, 20.0, {3})  # in view now
-    assert not _look_expired((4, 10.0), look, 30.0, 20.0, set())  # began at another object
-    assert not _look_expired(None, look, 30.0, 20.0, set())
-    assert not _look_expired((3, 10.0), explore, 30.0, 20.0, set())
+
+def test_agent_config_has_no_look_timeout():
+    """#14: a look ends by the existence belief (a detection, or misses where the planner
+    put the robot to look), not by a timer."""
+    assert "look_timeout" not in AgentConfig.__dataclass_fields__

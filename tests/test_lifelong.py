@@ -19,7 +19,7 @@ from semsearch.mapping import FusedMap
 from semsearch.mapping.mobility import DAY, MobilityModel
 from semsearch.prior import SemanticPrior
 from semsearch.sim import Simulator
-from tests._lifelong_worlds import CLASSES, corner_room, row_house, saved_map
+from tests._lifelong_worlds import CLASSES, closet_room, corner_room, row_house, saved_map
 
 TV_XY = np.array([11.6, 1.5])
 
@@ -159,3 +159,30 @@ def test_a_look_goal_never_stops_the_robot_where_a_wall_corner_hides_the_object(
     assert res.success, res.reason
     assert res.sim_time < 30.0
     assert stood_hidden == 0
+
+
+def test_an_object_no_reachable_cell_sees_is_looked_for_and_then_given_up(prior):
+    """The saved map holds a television in a closet whose door has been shut since: no
+    cell the robot can reach sees it. The reward around it paid a positive value next to
+    the closet's wall, so the robot circled there for the whole mission, waiting for a
+    detection or a miss that could not come. A look goal needs a reachable target state;
+    with none the region grows by the goal reach, and where the robot stands in it the
+    existence filter counts its misses, so the belief falls and the mission ends FAILED
+    (the map is known: no frontier is left)."""
+    world = closet_room()
+    sim = Simulator(world, (3.0, 3.0, 0.0), rng=0, target="Television", classes=CLASSES, time_budget=150.0,
+                    known_map=world.occupancy)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, fused_map=saved_map(world), config=config())
+    obs = sim.reset(seed=0)
+    while True:
+        cmd = agent.step(obs)
+        obs, info = sim.step(cmd)
+        if info["terminated"] or info["truncated"]:
+            break
+    res = sim.result()
+    assert not res.success
+    assert res.declared is None
+    assert agent.status == "FAILED", res.reason
+    assert res.sim_time < 150.0
+    assert any(c.reason == "no reachable cell the object is seen from; growing the region" for c in agent.cycles)
+    assert agent._find_object(0).existence < 0.01

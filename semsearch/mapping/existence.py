@@ -26,8 +26,11 @@ p_D = recall x P(in the field of view and range) x [line of sight], where
 
 - the field-of-view and range factors are Gaussian probabilities from the object's position
   covariance and the robot's pose covariance (soft edges, not a hard cut);
-- the line of sight is the map's, to a point :data:`SUPPORT_DEPTH` short of the object
-  (objects stand on and in furniture, whose cells the map shows occupied), or known from
+- the line of sight is the map's to the object; when the object's cell is occupied (it
+  stands on or in furniture), the cells of that obstacle within :data:`SUPPORT_DEPTH` of
+  it do not block, and the ray must leave them into the free space the object is exposed
+  to (the free space nearest to it; not the far side of a wall the furniture stands
+  against: :func:`semsearch.mapping.visibility.visibility_region` does the same); or known from
   the detections: the robot stands within one bearing standard deviation (times range) of
   a position from which it detected the object before, or this frame detected another
   object inside the object's validation gate (the place was in view). A detection itself
@@ -69,6 +72,7 @@ from semsearch.mapping.detector import DirichletDetectorModel
 from semsearch.mapping.grid import OccupancyGrid
 from semsearch.mapping.objects import _chi2_2dof
 from semsearch.mapping.raycast import line_of_sight
+from semsearch.mapping.visibility import _object_support
 
 if TYPE_CHECKING:
     from scipy import special
@@ -93,8 +97,8 @@ BIRTH_EXISTENCE: float = 0.5
 birth: the first detection starts the hypothesis, the following frames test it)."""
 
 SUPPORT_DEPTH: float = 0.35
-"""[m] The last part of the ray to an object that the map's line of sight does not test:
-an object stands on or in furniture whose cells the map shows occupied."""
+"""[m] Within this distance of an object whose cell the map shows occupied (it stands on
+or in furniture), the cells of that obstacle do not hide it from the existence filter."""
 
 _F = NDArray[np.float64]
 
@@ -432,10 +436,12 @@ class ExistenceFilter:
         for p in self._seen.get(obj.id, ()):
             if math.hypot(p.xy[0] - x, p.xy[1] - y) <= p.tolerance:
                 return True
-        dx, dy = float(obj.mean[0]) - x, float(obj.mean[1]) - y
-        dist = math.hypot(dx, dy)
-        k = max(0.0, dist - SUPPORT_DEPTH) / dist if dist > 0.0 else 0.0
-        return bool(line_of_sight(grid, (x, y), (x + k * dx, y + k * dy), block_unknown=True))
+        mean = np.asarray(obj.mean, dtype=np.float64)
+        support = _object_support(grid, mean, SUPPORT_DEPTH, True)
+        if support is None:  # the object's cell is free: the whole ray must be
+            return bool(line_of_sight(grid, (x, y), mean, block_unknown=True))
+        end = support.exit_point(grid, mean, np.array([x, y]))
+        return end is not None and bool(line_of_sight(grid, (x, y), end, block_unknown=True))
 
 
 _MAX_PLACES = 16

@@ -36,6 +36,7 @@ wall thinner than the radius, the wall is see-through near it; pass
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -90,6 +91,117 @@ def default_n_rays(d_max: float, resolution: float, oversample: float = DEFAULT_
     f = check_positive("oversample", oversample)
     n = math.ceil(f * 2.0 * math.pi * d / res)
     return max(8, 8 * math.ceil(n / 8))
+
+
+@dataclass(frozen=True, slots=True)
+class _Support:
+    """The obstacle an object's point p sits in, in a window of the grid at (r0, c0):
+    ``clear``, its blocking cells within the see-through radius 8-connected to p's cell
+    (they do not hide the object), and ``exposed``, the free cells the object is exposed
+    to: the 4-connected free component, within the window, of the free cell nearest p.
+    An obstacle against a wall is one blob with the wall; the free space behind the wall
+    is another component of the window, unless a door joins them near p."""
+
+    r0: int
+    c0: int
+    clear: NDArray[np.bool_]
+    free: NDArray[np.bool_]
+    exposed: NDArray[np.bool_]
+    radius: float
+
+    def exit_ranges(
+        self, grid: OccupancyGrid, p: NDArray[np.float64], angles: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Per ray from p: the distance [m] at which it leaves ``clear`` into a free cell
+        that is not ``exposed`` (where it stops), else infinity."""
+        res = grid.resolution
+        s = np.arange(1, math.ceil(4.0 * (self.radius + 2.0 * res) / res) + 1) * (0.25 * res)
+        ca, sa = np.cos(angles), np.sin(angles)
+        pts = np.stack((p[0] + ca[:, None] * s[None, :], p[1] + sa[:, None] * s[None, :]), axis=-1)
+        rc = grid.world_to_cell(pts.reshape(-1, 2))
+        r, c = rc[:, 0] - self.r0, rc[:, 1] - self.c0
+        h, w = self.clear.shape
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        rr, cc = np.where(inside, r, 0), np.where(inside, c, 0)
+        shape = (len(angles), s.size)
+        in_clear = (inside & self.clear[rr, cc]).reshape(shape)
+        # Free cells of the window the object is not exposed to (the window's free cells
+        # are its grid's: the window is the grid's data at (r0, c0)).
+        hidden = (inside & self.free[rr, cc] & ~self.exposed[rr, cc]).reshape(shape)
+        first = np.argmax(~in_clear, axis=1)  # the first sample out of the obstacle
+        k = np.arange(len(angles))
+        out = np.full(len(angles), np.inf)
+        stop = ~in_clear[k, first] & hidden[k, first]
+        out[stop] = s[first[stop]]
+        return out
+
+    def exit_point(
+        self, grid: OccupancyGrid, p: NDArray[np.float64], toward: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        """Where the segment from p toward ``toward`` leaves ``clear`` into free space the
+        object is exposed to: that point [m]; None if it leaves into a blocking cell, into
+        free space that is not exposed, or not within the window."""
+        d = np.asarray(toward, dtype=np.float64) - p
+        dist = float(np.hypot(d[0], d[1]))
+        if dist == 0.0:
+            return p.copy()
+        res = grid.resolution
+        s = np.arange(1, math.ceil(4.0 * (self.radius + 2.0 * res) / res) + 1) * (0.25 * res)
+        s = s[s < dist]
+        pts = p[None, :] + (s / dist)[:, None] * d[None, :]
+        rc = grid.world_to_cell(pts)
+        r, c = rc[:, 0] - self.r0, rc[:, 1] - self.c0
+        h, w = self.clear.shape
+        for j in range(len(s)):
+            if not (0 <= r[j] < h and 0 <= c[j] < w):
+                return None
+            if self.clear[r[j], c[j]]:
+                continue
+            return pts[j] if self.free[r[j], c[j]] and self.exposed[r[j], c[j]] else None
+        return np.asarray(toward, dtype=np.float64)  # the segment ends inside the obstacle
+
+
+#: Half-size [m] of the window, beyond the see-through radius, in which an object's
+#: exposed free space is found (:class:`_Support`): enough to go round a table.
+_EXPOSED_MARGIN = 1.5
+
+
+def _object_support(
+    grid: OccupancyGrid, p: NDArray[np.float64], radius: float, block_unknown: bool
+) -> _Support | None:
+    """The obstacle p sits in (:class:`_Support`), or None when p's cell does not block
+    (or lies off the grid): then nothing near p is see-through."""
+    prc = grid.world_to_cell(p)[0]
+    if not grid.cell_inside(prc[None, :])[0]:
+        return None
+    data = np.asarray(grid.data)
+    if not ((data[prc[0], prc[1]] != FREE) if block_unknown else (data[prc[0], prc[1]] == OCCUPIED)):
+        return None
+    res = grid.resolution
+    half = math.ceil((radius + _EXPOSED_MARGIN) / res)
+    h, w = grid.shape
+    r0, r1 = max(int(prc[0]) - half, 0), min(int(prc[0]) + half + 1, h)
+    c0, c1 = max(int(prc[1]) - half, 0), min(int(prc[1]) + half + 1, w)
+    win = data[r0:r1, c0:c1]
+    blocking = (win != FREE) if block_unknown else (win == OCCUPIED)
+    rr, cc = np.mgrid[r0:r1, c0:c1]
+    xy = grid.cell_to_world(np.column_stack((rr.ravel(), cc.ravel())))
+    dist = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1]).reshape(win.shape)
+    pr, pc = int(prc[0]) - r0, int(prc[1]) - c0
+    clear = np.zeros(win.shape, dtype=bool)
+    clear[pr, pc] = True
+    if radius > 0.0:
+        near = blocking & (dist <= radius)
+        near[pr, pc] = True
+        labels, _ = ndi.label(near, structure=np.ones((3, 3), dtype=bool))
+        clear |= labels == labels[pr, pc]
+    free = win == FREE
+    exposed = np.zeros(win.shape, dtype=bool)
+    if free.any():
+        comp, _ = ndi.label(free)
+        nearest = np.unravel_index(int(np.argmin(np.where(free, dist, np.inf))), win.shape)
+        exposed = comp == comp[nearest]
+    return _Support(r0=r0, c0=c0, clear=clear, free=free, exposed=exposed, radius=float(radius))
 
 
 def visibility_region(
@@ -202,21 +314,11 @@ def visibility_region(
     data = np.asarray(grid.data)
     # Cells that must not block: p's own cell and, within see_through_radius of p, the
     # rest of the obstacle p sits in (blocking cells of that disc 8-connected to p's cell).
-    win = data[r0:r1, c0:c1]
-    blocking = (win != FREE) if block_unknown else (win == OCCUPIED)
-    pr, pc = int(prc[0]) - r0, int(prc[1]) - c0
-    clear = np.zeros(blocking.shape, dtype=bool)
-    if grid.cell_inside(prc[None, :])[0] and blocking[pr, pc]:
-        clear[pr, pc] = True
-        if clear_r > 0.0:
-            near = blocking & (dist.reshape(blocking.shape) <= clear_r)
-            near[pr, pc] = True
-            labels, _ = ndi.label(near, structure=np.ones((3, 3), dtype=bool))
-            clear |= labels == labels[pr, pc]
-    clear = clear.ravel()
-    if np.any(clear):
+    support = _object_support(grid, p, clear_r, block_unknown)
+    if support is not None:
         cleared = data.copy()
-        cleared[rc[clear, 0], rc[clear, 1]] = FREE
+        sr, sc = np.nonzero(support.clear)
+        cleared[sr + support.r0, sc + support.c0] = FREE
         cast_grid = grid.with_data(cleared)
     else:
         cast_grid = grid
@@ -227,6 +329,10 @@ def visibility_region(
     step = 2.0 * math.pi / n
     angles = (np.arange(n) + 0.5) * step
     ranges = cast_rays(cast_grid, p, angles, hi + res, stop_at_unknown=bool(block_unknown))
+    if support is not None:
+        # A ray leaves the obstacle p sits in into free space the object is exposed to,
+        # or stops where it leaves it (the far side of a wall the obstacle stands against).
+        ranges = np.minimum(ranges, support.exit_ranges(grid, p, angles))
 
     d = dist[cand]
     theta = np.arctan2(offset[cand, 1], offset[cand, 0])

@@ -346,3 +346,41 @@ def test_bad_arguments(args, kwargs, exc, match):
     args = (grid if args[0] is None else args[0], *args[1:])
     with pytest.raises(exc, match=match):
         visibility_region(*args, **kwargs)
+
+
+def _stand_against_wall(door: bool = False):
+    """6 m x 6 m: a wall along y = 2.0 .. 2.1 m across the map (with ``door``, a 1 m gap at
+    x in [0, 1]); a 1.2 m x 0.3 m stand against its north face, x in [2.4, 3.6]."""
+    data = np.zeros((120, 120), np.int8)
+    data[40:42, :] = 1
+    if door:
+        data[40:42, 0:20] = 0
+    data[42:48, 48:72] = 1
+    return OccupancyGrid(data=data, resolution=0.05)
+
+
+def test_an_object_on_a_stand_against_a_wall_is_not_visible_through_the_wall():
+    """An object in the middle of the stand, 0.25 m from the wall's far face: the wall's
+    cells are part of the stand's obstacle within see_through_radius, but the object is
+    exposed to the free space nearest it, the north. No cell south of the wall sees it; cells north of it do, in front of
+    the stand, as without the wall."""
+    g = _stand_against_wall()
+    p = (3.0, 2.25)
+    vis = visibility_region(g, p, 0.1, 3.0)
+    ys = g.cell_to_world(np.argwhere(vis))[:, 1]
+    assert ys.size and ys.min() > 2.1  # nothing south of the wall
+    assert vis[g.world_to_cell(np.array([[3.0, 3.0]]))[0][0], 60]  # in front of the stand
+    # The same stand in the open (no wall): seen from the south too.
+    open_ = g.data.copy()
+    open_[40:42, :] = 0
+    vis_open = visibility_region(g.with_data(open_), p, 0.1, 3.0)
+    assert vis_open[g.world_to_cell(np.array([[3.0, 1.5]]))[0][0], 60]
+
+
+def test_a_door_far_from_the_stand_does_not_expose_the_far_side():
+    """A door 2 m along the wall from the object: the two sides meet outside the window
+    in which the object's exposed free space is found, so the far side stays hidden."""
+    g = _stand_against_wall(door=True)
+    vis = visibility_region(g, (3.0, 2.25), 0.1, 3.0)
+    south = g.cell_to_world(np.argwhere(vis))
+    assert south.size and not np.any(south[:, 1] < 2.0)

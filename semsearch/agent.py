@@ -678,6 +678,8 @@ class SearchAgent:
         self._face: NDArray[np.float64] | None = None
         self._faced: NDArray[np.float64] | None = None
         self._seen_now: set[int] = set()
+        #: This frame's detection associated with each object seen now.
+        self._seen_as: dict[int, Any] = {}
         cfg = self.config
         self._existence = ExistenceFilter(
             ExistenceModel(recall=cfg.detection_probability, false_positive_rate=cfg.false_positive_rate,
@@ -764,6 +766,7 @@ class SearchAgent:
         detections = list(obs.detections)
         change = self._objects.update(detections, pose, pose_cov, obs.time)
         self._seen_now = {i for i in change.assignment if i >= 0}
+        self._seen_as = {int(i): d for d, i in zip(detections, change.assignment) if i >= 0}
         self._now = float(obs.time)
         self._update_existence(change, detections, pose, pose_cov, grid)
         rooms = self._update_rooms(grid)
@@ -1008,7 +1011,13 @@ class SearchAgent:
         """The object to declare: P(exists) x p_i(c_T) > 1 - epsilon, detected in this frame
         from within ``visibility_range`` (the robot stands in its visibility region), the
         pose belief not lost. An object known only from an earlier mission's map must be
-        looked at again first."""
+        looked at again first, and is declared only by a detection the detector model
+        explains best as the target (:meth:`_detected_as_target`).
+
+        Its class belief comes from the earlier mission's many detections, so one detection
+        of a small object at its place (a remote control on the stand the television stood
+        on before it was moved, a watch next to a television hidden from here) does not move
+        it below 1 - epsilon; associated with it, that detection declared the television."""
         probs = self._probs
         if probs.size == 0 or self._lost:
             return None
@@ -1017,8 +1026,19 @@ class SearchAgent:
                 break
             obj = fused.objects[int(i)]
             if obj.id in self._seen_now and self._in_range(obj):
+                if obj.id in self.remembered_existence and not self._detected_as_target(obj.id):
+                    continue
                 return (obj, float(probs[i]))
         return None
+
+    def _detected_as_target(self, object_id: int) -> bool:
+        """This frame's detection of ``object_id`` has its maximum likelihood class under
+        the detector model (the largest log p(L | c)) among the target's classes."""
+        det = self._seen_as.get(object_id)
+        if det is None:
+            return False
+        loglik = self._objects.detector_model.log_likelihood(det.confidences)
+        return int(np.argmax(loglik)) in self._target_cols
 
     def _in_region(self, obj: Any) -> bool:
         """The robot's cell (or a neighbour, :func:`_sees_from`) lies in the visibility

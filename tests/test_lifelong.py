@@ -186,3 +186,42 @@ def test_an_object_no_reachable_cell_sees_is_looked_for_and_then_given_up(prior)
     assert res.sim_time < 150.0
     assert any(c.reason == "no reachable cell the object is seen from; growing the region" for c in agent.cycles)
     assert agent._find_object(0).existence < 0.01
+
+
+def test_a_remembered_object_is_declared_only_by_a_detection_that_looks_like_the_target(prior):
+    """A remembered television, certain of its class from the earlier mission, in a
+    vocabulary of 100 classes (a detector's confidences spread thin: a TV stand detection
+    gives the stand 0.13 and the television 0.045). That detection at the television's
+    place is associated with it, and moves the class belief too little to fall below 1 -
+    epsilon, so it declared the television (in the lifelong bench, where the television
+    had moved, at its old place: a remote control on the stand it stood on). The
+    television is declared by the first detection that the detector model explains best
+    as a television."""
+    from semsearch import Observation
+    from semsearch.mapping import MapObject
+    from semsearch.types import Detection
+
+    classes = CLASSES + tuple(f"Thing{i}" for i in range(100 - len(CLASSES)))
+    world = row_house()
+    tv_col, stand_col = classes.index("Television"), classes.index("TVStand")
+    tv = MapObject(id=0, mean=TV_XY, cov=np.eye(2) * 0.01, class_probs=np.eye(len(classes))[tv_col],
+                   n_observations=20, last_seen=0.0)
+    fused = FusedMap.fuse(world.occupancy, (tv,), world.rooms, classes=classes, stamp=0.0)
+    agent = SearchAgent("Television", classes, prior=prior, rng=0, fused_map=fused, config=config())
+    pose = np.array([10.0, 1.5, 0.0])
+
+    def frame(k: int, top: int, other: int) -> Observation:
+        conf = np.full(len(classes), (1.0 - 0.13 - 0.045) / (len(classes) - 2))
+        conf[top], conf[other] = 0.13, 0.045
+        d = TV_XY - pose[:2]
+        det = Detection(range=float(np.hypot(*d)), bearing=float(np.arctan2(d[1], d[0])),
+                        meas_cov=np.diag([8e-4, 1e-4]), confidences=conf)
+        return Observation(time=0.1 * k, grid=world.occupancy, pose_mean=pose, pose_cov=np.eye(3) * 1e-6,
+                           detections=(det,))
+
+    cmd = agent.step(frame(0, stand_col, tv_col))
+    assert cmd.declared is None
+    assert agent.fused_map.objects[0].existence * agent.fused_map.objects[0].class_probs[tv_col] > 0.99
+    cmd = agent.step(frame(1, tv_col, stand_col))
+    assert cmd.declared is not None and cmd.declared.class_name == "Television"
+    assert np.hypot(*(np.asarray(cmd.declared.mean) - TV_XY)) < 0.2

@@ -17,6 +17,7 @@ from semsearch.eval.benchmark import (
     folder_suite,
     load_world,
     run_benchmark,
+    start_key,
     start_pose,
     suite,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "run_benchmark",
     "run_episode",
     "slam_metrics",
+    "start_key",
     "start_pose",
     "suite",
 ]

@@ -17,7 +17,11 @@ World sources (strings, so that a sweep can be written down and shipped to worke
 Decided here where the issue is silent:
 
 - **Starts.** Start ``k`` of a (world, target) is drawn by ``World.sample_start`` from
-  ``numpy.random.default_rng([crc32(source), crc32(target), k])``, redrawn while it lies in
+  ``numpy.random.default_rng([crc32(name), crc32(target), k])``, ``name`` the source with
+  every folder stripped from its paths (:func:`start_key`: ``r2v:plans.jsonl:3``, not
+  ``r2v:/home/me/data/plans.jsonl:3``), so that a checkout anywhere draws the same starts
+  (keyed on the whole path, the starts of the shared worlds followed the folder the
+  checkout was in), redrawn while it lies in
   the true visibility region of an instance of the target (an episode that starts with the
   target in view measures nothing: l_i = 0). It depends on the world, target and ``k``
   only: every method and seed shares it (paired comparisons). A scenario file's own
@@ -61,6 +65,7 @@ import math
 import multiprocessing
 import os
 import platform
+import re
 import sys
 import warnings
 import zlib
@@ -96,6 +101,7 @@ __all__ = [
     "paired_spl",
     "run_benchmark",
     "slam_runs",
+    "start_key",
     "start_pose",
     "suite",
     "world_family",
@@ -240,6 +246,19 @@ def load_world(source: str, targets: Sequence[str] = ()) -> Any:
 _START_DRAWS = 200
 
 
+def start_key(source: str) -> str:
+    """The name a source's starts are drawn by: ``source`` with the folders of its paths
+    removed (each run of characters other than ``:`` and ``|`` that ends in ``/`` or
+    ``\\``). Two files of the same name in different folders share their starts.
+
+    >>> start_key("r2v:/data/r2v/plans.jsonl:3"), start_key("../shared/h/zg_houses20_0.json")
+    ('r2v:plans.jsonl:3', 'zg_houses20_0.json')
+    >>> start_key("procthor:zg_houses20_0")
+    'procthor:zg_houses20_0'
+    """
+    return re.sub(r"[^:|]*[/\\]", "", source)
+
+
 def start_pose(
     world: Any, source: str, k: int, target: str | None = None, *, rule: str = "paper"
 ) -> np.ndarray:
@@ -256,7 +275,7 @@ def start_pose(
     episodes = getattr(world, "episodes", ()) or ()
     if k < len(episodes):
         return np.asarray(episodes[k].start, dtype=np.float64)
-    key = [zlib.crc32(source.encode("utf-8")), int(k)]
+    key = [zlib.crc32(start_key(source).encode("utf-8")), int(k)]
     if target is not None:
         key.insert(1, zlib.crc32(target.encode("utf-8")))
     rng = np.random.default_rng(key)

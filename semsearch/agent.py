@@ -113,6 +113,7 @@ from semsearch.mapping.grid import OCCUPIED, merge_grids
 from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
 from semsearch.mapping.mobility import MobilityModel
 from semsearch.mapping.objects import _init as _init_object_position
+from semsearch.mapping.raycast import lines_of_sight
 from semsearch.mapping.visibility import visibility_region
 from semsearch.params import SearchParams
 from semsearch.planning.goals import (
@@ -462,6 +463,18 @@ def _seeing_states(
     ok[inside] = blocks[R[inside] - r0, C[inside] - c0]
     term_c[R[~ok], C[~ok]] = False
     reward_c[R[~ok], C[~ok]] = 0.0
+
+
+def _seen_cells(
+    grid: OccupancyGrid, cells: NDArray[np.intp], pose: NDArray[np.float64], d_max: float
+) -> NDArray[np.bool_]:
+    """Which of ``cells`` (K, 2) lie within ``d_max`` [m] of the robot with a line of sight
+    to it on the map (unknown cells block)."""
+    xy = grid.cell_to_world(cells)
+    out = np.hypot(*(xy - pose[:2]).T) <= d_max
+    if out.any():
+        out[out] = lines_of_sight(grid, xy[out], pose[:2], block_unknown=True)
+    return out
 
 
 def _sees_from(grid: OccupancyGrid, sees: NDArray[np.bool_], pose: NDArray[np.float64]) -> bool:
@@ -1469,8 +1482,12 @@ class SearchAgent:
                 goal = self._look_again(goal, obj, grid, pose_cov)
                 self._goal = goal
             if goal.status is MissionStatus.FAILED and self._blocked is not None:
-                # Frontiers are left that no plan reaches now: look around until they are
-                # tried again (_retry_blocked), rather than give up.
+                # Frontiers are left that no plan reaches now. What lies beyond them may
+                # still be seen from a cell the robot reaches (an alcove behind fixtures, a
+                # gap narrower than the robot): go there first. Otherwise look around until
+                # they are tried again (_retry_blocked), rather than give up.
+                if self._view_blocked(obs, grid, pose, pose_cov, coarse, free, factor, t0):
+                    return
                 self._set_plan(
                     None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
                     "every frontier left is unreachable for now; looking around",
@@ -1678,6 +1695,82 @@ class SearchAgent:
         factor = cfg.factor_for(grid.resolution)
         slack = cfg.reach + math.sqrt(2.0) * factor * grid.resolution
         return d_min, max(0.5 * (d_min + d_max), d_max - slack)
+
+    def _view_blocked(
+        self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64], pose_cov: NDArray[np.float64],
+        coarse: OccupancyGrid, free: NDArray[np.bool_], factor: int, t0: float,
+    ) -> bool:
+        """Plan to where the frontier cells set aside as unreachable are seen from, or, standing
+        there, exhaust those seen and turn to them; False when no such cell is reachable.
+
+        Each connected piece of the set-aside cells is looked at from its visibility region
+        (:func:`visibility_region` of its cell nearest its mean, over ``visibility_range``).
+        Standing in one, the set-aside cells in range and in line of sight, and that piece's
+        middle cell, are exhausted: every view exhausts cells, so the views end and FAILED
+        may come, once nothing the robot reaches sees a frontier."""
+        blocked = self._blocked
+        if blocked is None or blocked[0].shape != grid.shape:
+            return False
+        mask = blocked[0] & ~self._exhausted_mask(grid)
+        if not mask.any():
+            return False
+        labels, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+        d_min, d_max = self.config.visibility_range
+        pieces: list[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]] = []
+        region = np.zeros(grid.shape, dtype=bool)
+        for k in range(1, n + 1):
+            cells = np.argwhere(labels == k)
+            mid = cells[int(np.argmin(np.hypot(*(cells - cells.mean(axis=0)).T)))]
+            reg = visibility_region(grid, grid.cell_to_world(mid[None])[0], d_min, d_max)
+            if reg.any():
+                pieces.append((cells, mid, reg))
+                region |= reg
+        if not pieces:
+            return False
+        cov_xy = _grid_cov(pose_cov, grid.origin[2])
+        goal = Goal(status=MissionStatus.EXPLORE, object_id=None, object_probability=0.0, target_mask=region,
+                    reward=self._reward_builder(region.astype(np.float64), cov_xy, grid.resolution),
+                    reason="every frontier left is unreachable for now; to where one is seen from")
+        reward_c, term_c = self._project(goal, factor, free, grid.resolution)
+        _seeing_states(term_c, reward_c, region, factor)
+        mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
+        s0 = mdp.state_of(coarse.world_to_cell(pose[:2])[0], snap=True)
+        here = [p for p in pieces if _sees_from(grid, p[2], pose)]
+        if here or mdp.terminal[s0]:
+            # Standing where a piece is seen from (or in its planning cell: the nearest).
+            if not here:
+                mids = grid.cell_to_world(np.array([p[1] for p in pieces]))
+                here = [pieces[int(np.argmin(np.hypot(*(mids - pose[:2]).T)))]]
+            seen = np.zeros(grid.shape, dtype=bool)
+            for cells, mid, _reg in here:
+                hit = cells[_seen_cells(grid, cells, pose, d_max)]
+                seen[hit[:, 0], hit[:, 1]] = True
+                seen[mid[0], mid[1]] = True
+            self._mark_exhausted(grid, seen)
+            self._blocked = (blocked[0] & ~seen, blocked[1], blocked[2])
+            self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
+                           "where a frontier no plan reaches is seen from; turning to it",
+                           face=grid.cell_to_world(here[0][1][None])[0])
+            return True
+        if not _reaches_terminal(mdp, s0):
+            return False
+        ts = _time.perf_counter()
+        sol = solve(mdp, s0, gamma=self.params.gamma, method="lrtdp", max_trials=self.config.max_trials,
+                    time_budget=self.config.plan_time_budget, rng=self._rng)
+        solve_time = _time.perf_counter() - ts
+        if sol.values[s0] <= 0.0:
+            return False
+        states = sol.path(mdp.cells[s0], self.config.path_max_len)
+        path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
+        self._heading_to = None
+        self._status = MissionStatus.EXPLORE
+        self._mdp = mdp
+        self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
+        return True
+
+    def _exhausted_mask(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        ex = self._exhausted
+        return ex if ex is not None and ex.shape == grid.shape else np.zeros(grid.shape, dtype=bool)
 
     def _look_again(self, goal: Goal, obj: Any, grid: OccupancyGrid, pose_cov: NDArray[np.float64]) -> Goal:
         """REDUCE_UNCERTAINTY of a confident object that is not in view.

@@ -1,0 +1,83 @@
+"""Frontiers no plan reaches, looked at from where they are seen (#14: FAILED only when
+nothing the robot can reach remains unexplored)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from semsearch.agent import AgentConfig, SearchAgent, _seen_cells
+from semsearch.mapping import OccupancyGrid
+from semsearch.prior import SemanticPrior
+from semsearch.types import Observation
+
+CLASSES = ("Bed", "Sofa", "TVStand", "Television", "Toilet")
+SYNC = AgentConfig(synchronous=True)
+
+
+@pytest.fixture(scope="module")
+def prior():
+    return SemanticPrior.default()
+
+
+def test_a_toilet_behind_an_alcove_the_robot_cannot_enter_is_found(shared_data, prior):
+    """R2V plan 21 of the shared plans, the dev suite's start: the toilet stands behind the
+    sink in a bathroom corner; the last frontier lies in the alcove beside it, where the
+    robot does not fit. That frontier was set aside, the robot looked around where it
+    stood, and the mission ended FAILED at 106 s with the toilet 1.2 m of driving away
+    (the world's true geodesic). From a cell the robot reaches the alcove is seen, and from
+    there the toilet."""
+    from semsearch.eval.benchmark import load_world, start_pose
+    from semsearch.eval.episodes import run_episode
+
+    src = f"r2v:{shared_data / 'r2v' / 'r2v_floorplans.jsonl'}:21"
+    world = load_world(src, ("Toilet",))
+    start = start_pose(world, src, 0, "Toilet", rule="clean")
+    res = run_episode(world, start, "Toilet", seed=0, prior=prior, config=SYNC, time_budget=150.0)
+    assert np.isfinite(res.shortest_path_length) and res.shortest_path_length < 1.5  # reachable
+    assert res.success, res.reason
+
+
+def test_a_frontier_seen_through_a_gap_too_narrow_for_the_robot_is_looked_at_then_exhausted(prior):
+    """The only frontier lies behind a 0.2 m gap (the robot needs 0.46 m), 2.5 m away and in
+    line with the robot through the gap: it is set aside as unreachable, and the robot,
+    standing where its middle is seen from, exhausts the cells it sees of it; FAILED comes
+    once the retry finds the rest out of reach, never while a view remains."""
+    data = np.zeros((80, 120), np.int8)
+    data[[0, -1], :] = 1
+    data[:, 0] = 1
+    data[:, 60:62] = 1
+    data[38:42, 60:62] = 0  # the gap, 4 cells
+    data[1:-1, 72:] = -1  # unknown beyond x = 3.6: a frontier along column 71
+    grid = OccupancyGrid(data=data, resolution=0.05)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    pose = np.array([1.0, 2.0, 0.0])
+    reasons = []
+    for k in range(450):
+        agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6))
+        reasons.append(agent.cycles[-1].reason)
+    assert "where a frontier no plan reaches is seen from; turning to it" in reasons
+    ex = agent._exhausted
+    assert ex is not None
+    frontier = np.argwhere((data == 0) & (np.arange(120) == 71)[None, :])
+    seen = _seen_cells(grid, frontier, pose, agent.config.visibility_range[1])
+    assert seen.any() and not seen.all()  # through the gap the robot sees part of it
+    assert ex[frontier[seen, 0], frontier[seen, 1]].all()
+    assert agent.status == "FAILED"
+
+
+def test_seen_cells_are_those_in_range_with_a_clear_line_of_sight():
+    """_seen_cells against a brute-force walk along each segment (unknown blocks)."""
+    from semsearch.mapping.raycast import line_of_sight
+
+    rng = np.random.default_rng(3)
+    data = rng.choice(np.array([-1, 0, 1], np.int8), size=(30, 30), p=[0.1, 0.8, 0.1])
+    data[15, 15] = 0
+    grid = OccupancyGrid(data=data, resolution=0.1)
+    pose = np.array([*grid.cell_to_world(np.array([[15, 15]]))[0], 0.0])
+    cells = np.argwhere(data == 0)
+    got = _seen_cells(grid, cells, pose, 1.2)
+    xy = grid.cell_to_world(cells)
+    want = np.array([np.hypot(*(p - pose[:2])) <= 1.2 and line_of_sight(grid, p, pose[:2], block_unknown=True)
+                     for p in xy])
+    np.testing.assert_array_equal(got, want)

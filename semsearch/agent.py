@@ -131,12 +131,9 @@ from semsearch.planning.warmup import start_warm_up
 from semsearch.types import Command, Declaration, Observation
 
 if TYPE_CHECKING:
-    from scipy import ndimage, sparse
-    from scipy.sparse import csgraph
+    from scipy import ndimage
 else:  # imported at the first plan (import semsearch.agent stays light)
     ndimage = lazy_module("scipy.ndimage")
-    sparse = lazy_module("scipy.sparse")
-    csgraph = lazy_module("scipy.sparse.csgraph")
 
 # The kernels of the first plan compile (or load from numba's cache) in a background thread
 # while the program loads its map and waits for frames (SEMSEARCH_WARMUP=0 turns it off).
@@ -149,6 +146,9 @@ __all__ = ["AgentConfig", "FrontierBaseline", "PlanningCycle", "SearchAgent"]
 #: what detector it describes). The authors' 1.1 is so flat that no object is ever
 #: confirmed within a mission; calibrate yours with :meth:`DirichletDetectorModel.fit`.
 DEFAULT_TRUE_CLASS_ALPHA = 5.0
+
+#: [m] The controller stops this near the point it drives to.
+_STOP_TOLERANCE = 0.05
 
 #: Goal-forming attempts per planning cycle (each one sets an unreachable goal aside).
 _MAX_GOAL_ATTEMPTS = 25
@@ -388,20 +388,6 @@ def _wrap(a: float) -> float:
     if -math.pi < a <= math.pi:
         return a
     return float(wrap_angles(a))
-
-
-def _reaches_terminal(mdp: GridMDP, s0: int) -> bool:
-    """Whether a terminal state of ``mdp`` can be reached from state ``s0`` (breadth-first
-    over the intended moves; slips only add moves between neighbours)."""
-    if mdp.terminal[s0]:
-        return True
-    n = mdp.n_states
-    succ = np.asarray(mdp.next_state)[:, :, 0].reshape(-1)
-    graph = sparse.csr_matrix(
-        (np.ones(succ.size, dtype=np.int8), (np.repeat(np.arange(n), mdp.next_state.shape[1]), succ)),
-        shape=(n, n))
-    order = csgraph.breadth_first_order(graph, s0, directed=True, return_predecessors=False)
-    return bool(np.asarray(mdp.terminal)[order].any())
 
 
 def _first_loop_cut(cells: NDArray[np.intp]) -> NDArray[np.intp]:
@@ -1263,9 +1249,9 @@ class SearchAgent:
             if float(np.hypot(*(self._path_xy[-1] - pose[:2]))) < 0.5 * self.config.lookahead:
                 return True
         elif self._goal is not None and len(self._path_xy):
-            # A look goal's path ends where the controller stops (within 0.05 m): there the
-            # robot turns to the object, which the next plan says.
-            if float(np.hypot(*(self._path_xy[-1] - pose[:2]))) < 0.05:
+            # A look goal's path ends where the controller stops (_STOP_TOLERANCE): there
+            # the robot turns to the object, which the next plan says.
+            if float(np.hypot(*(self._path_xy[-1] - pose[:2]))) < _STOP_TOLERANCE:
                 return True
         return False
 
@@ -1567,23 +1553,12 @@ class SearchAgent:
                 if (self._solution is not None and self._mdp is not None and self._mdp.shape == mdp.shape)
                 else None
             )
-            ts = _time.perf_counter()
-            sol = solve(
-                mdp,
-                s0,
-                gamma=self.params.gamma,
-                method="lrtdp",
-                max_trials=cfg.max_trials,
-                time_budget=cfg.plan_time_budget,
-                value_init=prev,
-                rng=self._rng,
-            )
-            solve_time = _time.perf_counter() - ts
+            sol, solve_time = self._solve(mdp, s0, prev)
             # A look goal is reachable when one of its target states is: a positive value
             # alone may be reward paid on arrival in cells next to an object the robot can
             # never see (a closet's wall), which the robot would circle for the mission.
             dead = sol.values[s0] <= 0.0 or (
-                goal.status is not MissionStatus.EXPLORE and not _reaches_terminal(mdp, s0))
+                goal.status is not MissionStatus.EXPLORE and not mdp.reaches_terminal(s0))
             if dead and factor > 1 and not refined:
                 # No reward reachable on this planning grid: a passage the robot fits
                 # through may be lost to its coarse cells (a doorway off their alignment).
@@ -1610,8 +1585,7 @@ class SearchAgent:
                     self._block(grid, goal.target_mask, obs.time)
                 self._record(obs, t0, solve_time, sol, "no reachable reward: " + goal.status.value)
                 continue
-            states = sol.path(mdp.cells[s0], cfg.path_max_len)
-            path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
+            path = self._path_of(sol, mdp, s0, coarse)
             self._heading_to = path[-1].copy() if goal.status is MissionStatus.EXPLORE and len(path) else None
             self._status = goal.status
             self._mdp = mdp
@@ -1752,21 +1726,30 @@ class SearchAgent:
                            "where a frontier no plan reaches is seen from; turning to it",
                            face=grid.cell_to_world(here[0][1][None])[0])
             return True
-        if not _reaches_terminal(mdp, s0):
+        if not mdp.reaches_terminal(s0):
             return False
-        ts = _time.perf_counter()
-        sol = solve(mdp, s0, gamma=self.params.gamma, method="lrtdp", max_trials=self.config.max_trials,
-                    time_budget=self.config.plan_time_budget, rng=self._rng)
-        solve_time = _time.perf_counter() - ts
+        sol, solve_time = self._solve(mdp, s0, None)
         if sol.values[s0] <= 0.0:
             return False
-        states = sol.path(mdp.cells[s0], self.config.path_max_len)
-        path = coarse.cell_to_world(_first_loop_cut(np.asarray(states)))
+        path = self._path_of(sol, mdp, s0, coarse)
         self._heading_to = None
         self._status = MissionStatus.EXPLORE
         self._mdp = mdp
         self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
         return True
+
+    def _solve(self, mdp: GridMDP, s0: int, prev: Solution | None) -> tuple[Solution, float]:
+        """LRTDP from ``s0`` with the agent's budget (warm-started from ``prev``), and the
+        wall time it took [s]."""
+        ts = _time.perf_counter()
+        sol = solve(mdp, s0, gamma=self.params.gamma, method="lrtdp", max_trials=self.config.max_trials,
+                    time_budget=self.config.plan_time_budget, value_init=prev, rng=self._rng)
+        return sol, _time.perf_counter() - ts
+
+    def _path_of(self, sol: Solution, mdp: GridMDP, s0: int, coarse: OccupancyGrid) -> NDArray[np.float64]:
+        """The greedy path of ``sol`` from ``s0`` [m], up to its first loop."""
+        states = sol.path(mdp.cells[s0], self.config.path_max_len)
+        return np.asarray(coarse.cell_to_world(_first_loop_cut(np.asarray(states))), dtype=np.float64)
 
     def _exhausted_mask(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
         ex = self._exhausted
@@ -1884,7 +1867,7 @@ class SearchAgent:
                 j -= 1
             tx, ty = path[j]
         dist = math.hypot(tx - x, ty - y)
-        if dist < 0.05:
+        if dist < _STOP_TOLERANCE:
             return 0.0, 0.0
         alpha = _wrap(math.atan2(ty - y, tx - x) - yaw)
         if abs(alpha) > (math.pi / 8 if self._approach else math.pi / 3):

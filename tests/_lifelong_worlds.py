@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from semsearch.mapping import FusedMap, MapObject, OccupancyGrid
 from semsearch.sim import World, WorldObject
@@ -50,20 +51,31 @@ def corner_room(res: float = 0.05) -> World:
     """4 m x 4 m, split by a partition at x = 2 m from the south wall up to y = 2.5 m; a
     television on the floor at (1, 1), west of the partition. East of it the television
     is seen only over the partition's end: from (2.5, y) for y above about 3.2 m."""
+    X, Y, occ = _square(res)
+    occ[(np.abs(X - 2.0) < 0.06) & (Y < 2.5)] = 1
+    return _tv_room(occ, res, (1.0, 1.0), (0.1, 0.6), "corner_room")
+
+
+def _square(res: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int8]]:
+    """Cell-centre coordinates X, Y of a 4 m x 4 m map and its occupancy, walled round."""
     n = round(4.0 / res)
     xs = (np.arange(n) + 0.5) * res
     X, Y = np.meshgrid(xs, xs)
     occ = np.zeros((n, n), np.int8)
     occ[(X < 0.1) | (X > 3.9) | (Y < 0.1) | (Y > 3.9)] = 1
-    occ[(np.abs(X - 2.0) < 0.06) & (Y < 2.5)] = 1
-    rooms = np.where(occ == 0, 1, 0).astype(np.int32)
+    return X, Y, occ
+
+
+def _tv_room(occ: NDArray[np.int8], res: float, xy: tuple[float, float], size: tuple[float, float],
+             name: str) -> World:
+    """One living room (every free cell) with a television on the floor at ``xy``."""
     return World(
         occupancy=OccupancyGrid(data=occ, resolution=res),
-        rooms=rooms,
+        rooms=np.where(occ == 0, 1, 0).astype(np.int32),
         room_types={1: "LivingRoom"},
-        objects=(WorldObject(id=1, cls="Television", xy=(1.0, 1.0), size=(0.1, 0.6), room_id=1),),
+        objects=(WorldObject(id=1, cls="Television", xy=xy, size=size, room_id=1),),
         doors=np.zeros((0, 2, 2)),
-        name="corner_room",
+        name=name,
     )
 
 
@@ -82,19 +94,6 @@ def closet_room(res: float = 0.05) -> World:
     """4 m x 4 m with a closed closet in its south-west corner: walls one cell thick at
     x = 0.8 m and y = 0.8 m around a television on the floor at (0.45, 0.45). No cell the
     robot can reach sees it (the closet's door is shut)."""
-    n = round(4.0 / res)
-    xs = (np.arange(n) + 0.5) * res
-    X, Y = np.meshgrid(xs, xs)
-    occ = np.zeros((n, n), np.int8)
-    occ[(X < 0.1) | (X > 3.9) | (Y < 0.1) | (Y > 3.9)] = 1
+    X, Y, occ = _square(res)
     occ[((np.abs(X - 0.8) < 0.025 + 1e-9) & (Y < 0.825)) | ((np.abs(Y - 0.8) < 0.025 + 1e-9) & (X < 0.825))] = 1
-    rooms = np.ones((n, n), np.int32)
-    rooms[occ == 1] = 0
-    return World(
-        occupancy=OccupancyGrid(data=occ, resolution=res),
-        rooms=rooms,
-        room_types={1: "LivingRoom"},
-        objects=(WorldObject(id=1, cls="Television", xy=(0.45, 0.45), size=(0.1, 0.3), room_id=1),),
-        doors=np.zeros((0, 2, 2)),
-        name="closet_room",
-    )
+    return _tv_room(occ, res, (0.45, 0.45), (0.1, 0.3), "closet_room")

@@ -11,8 +11,10 @@ from hypothesis import strategies as st
 
 from semsearch import Command, Observation, SearchParams
 from semsearch.agent import AgentConfig, FrontierBaseline, SearchAgent
+from semsearch.mapping import OccupancyGrid
 from semsearch.prior import SemanticPrior
 from semsearch.sim import Simulator, World
+from tests._maps import gap_map
 from tests.sim._worlds import two_room_world
 
 CLASSES = ("Bed", "Sofa", "TVStand", "Television", "Toilet")
@@ -392,15 +394,7 @@ def test_a_frontier_out_of_reach_is_retried_before_the_mission_fails(prior):
     """The only frontier lies behind a 0.2 m gap (the robot needs 0.46 m). The agent looks
     around instead of failing at once (the map may show a way later), and fails once
     ``unreachable_retry`` has passed without the map growing."""
-    from semsearch.mapping import OccupancyGrid
-
-    data = np.zeros((80, 120), np.int8)
-    data[[0, -1], :] = 1
-    data[:, 0] = 1
-    data[:, 60:62] = 1
-    data[38:42, 60:62] = 0  # the gap, 4 cells
-    data[1:-1, 72:] = -1  # unknown beyond x = 3.6: a frontier along column 71
-    grid = OccupancyGrid(data=data, resolution=0.05)
+    grid = OccupancyGrid(data=gap_map(), resolution=0.05)
     agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     pose = np.array([1.0, 2.0, 0.0])
     statuses = {}
@@ -418,14 +412,7 @@ def test_a_frontier_out_of_reach_comes_back_once_however_the_map_grows(prior):
     far from it (as a SLAM map does by noise): the growth lets it come back at its first
     retry, and out of reach then too it is exhausted, so the mission ends FAILED soon
     after that retry instead of bringing it back every ``unreachable_retry`` forever."""
-    from semsearch.mapping import OccupancyGrid
-
-    data = np.zeros((80, 160), np.int8)
-    data[[0, -1], :] = 1
-    data[:, 0] = 1
-    data[:, 60:62] = 1
-    data[38:42, 60:62] = 0  # the gap, 4 cells
-    data[1:-1, 72:] = -1  # unknown beyond x = 3.6
+    data = gap_map(width=160)
     agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     pose = np.array([1.0, 2.0, 0.0])
     retry = agent.config.unreachable_retry
@@ -520,11 +507,10 @@ def test_the_target_states_of_a_look_goal_are_those_that_hold_a_cell_seeing_the_
 
 @given(st.integers(2, 9), st.integers(2, 9), st.randoms(use_true_random=False))
 def test_a_terminal_is_reachable_exactly_when_a_grid_search_finds_one(h, w, rnd):
-    """_reaches_terminal against a breadth-first search over the free cells' 8-neighbours
+    """GridMDP.reaches_terminal against a breadth-first search over the free cells' 8-neighbours
     (the MDP's intended moves, which cut no corner), on random grids with random terminals."""
     from collections import deque
 
-    from semsearch.agent import _reaches_terminal
     from semsearch.planning import GridMDP
 
     rs = np.random.default_rng(rnd.randint(0, 2**32 - 1))
@@ -549,7 +535,7 @@ def test_a_terminal_is_reachable_exactly_when_a_grid_search_finds_one(h, w, rnd)
                 if inside and free[q] and free[r + dr, c] and free[r, c + dc] and q not in seen:
                     seen.add(q)
                     todo.append(q)
-    assert _reaches_terminal(mdp, mdp.state_of(start)) == found
+    assert mdp.reaches_terminal(mdp.state_of(start)) == found
 
 
 @given(st.integers(2, 5), st.randoms(use_true_random=False))

@@ -179,7 +179,7 @@ def test_a_frame_without_a_scan_does_not_end_camera_coverage(prior):
     robot still turns to the television behind it once the scan's frontiers are gone."""
     res, agent = run_dropping_scans(closed_room(), SYNC, prior, drop=lambda k: k == 3)
     assert res.success, res.reason
-    assert agent._faced_cov is not None
+    assert agent._facing  # found through the faced space's frontiers, as with every scan
 
 
 def test_without_any_scan_the_mission_ends_by_the_papers_rule(prior):

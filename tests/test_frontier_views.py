@@ -10,6 +10,7 @@ from semsearch.agent import AgentConfig, SearchAgent, _seen_cells
 from semsearch.mapping import OccupancyGrid
 from semsearch.prior import SemanticPrior
 from semsearch.types import Observation
+from tests._maps import gap_map
 
 CLASSES = ("Bed", "Sofa", "TVStand", "Television", "Toilet")
 SYNC = AgentConfig(synchronous=True)
@@ -43,26 +44,25 @@ def test_a_frontier_seen_through_a_gap_too_narrow_for_the_robot_is_looked_at_the
     line with the robot through the gap: it is set aside as unreachable, and the robot,
     standing where its middle is seen from, exhausts the cells it sees of it; FAILED comes
     once the retry finds the rest out of reach, never while a view remains."""
-    data = np.zeros((80, 120), np.int8)
-    data[[0, -1], :] = 1
-    data[:, 0] = 1
-    data[:, 60:62] = 1
-    data[38:42, 60:62] = 0  # the gap, 4 cells
-    data[1:-1, 72:] = -1  # unknown beyond x = 3.6: a frontier along column 71
+    data = gap_map()
     grid = OccupancyGrid(data=data, resolution=0.05)
     agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
     pose = np.array([1.0, 2.0, 0.0])
-    reasons = []
-    for k in range(450):
-        agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6))
-        reasons.append(agent.cycles[-1].reason)
-    assert "where a frontier no plan reaches is seen from; turning to it" in reasons
-    ex = agent._exhausted
-    assert ex is not None
-    frontier = np.argwhere((data == 0) & (np.arange(120) == 71)[None, :])
+    frontier = np.argwhere((data == 0) & (np.arange(data.shape[1]) == 71)[None, :])
     seen = _seen_cells(grid, frontier, pose, agent.config.visibility_range[1])
     assert seen.any() and not seen.all()  # through the gap the robot sees part of it
-    assert ex[frontier[seen, 0], frontier[seen, 1]].all()
+    viewed_at = None
+    for k in range(450):
+        status = agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6)).status
+        if viewed_at is None and agent.cycles[-1].reason == "where a frontier no plan reaches is seen from; turning to it":
+            viewed_at = 0.1 * k
+            # Exhausted then, before their retry, the cells seen through the gap; not the others.
+            ex = agent._exhausted
+            assert ex is not None
+            assert ex[frontier[seen, 0], frontier[seen, 1]].all()
+            assert not ex[frontier[~seen, 0], frontier[~seen, 1]].all()
+            assert status != "FAILED"
+    assert viewed_at is not None and viewed_at < agent.config.unreachable_retry
     assert agent.status == "FAILED"
 
 

@@ -46,11 +46,14 @@ from semsearch._lazy import lazy_module
 from semsearch._validation import check_probability, readonly
 
 if TYPE_CHECKING:
-    from scipy import ndimage
+    from scipy import ndimage, sparse
+    from scipy.sparse import csgraph
 
     from semsearch.planning import _kernels
 else:
     ndimage = lazy_module("scipy.ndimage")
+    sparse = lazy_module("scipy.sparse")
+    csgraph = lazy_module("scipy.sparse.csgraph")
     _kernels = lazy_module("semsearch.planning._kernels")
 
 __all__ = [
@@ -346,6 +349,21 @@ class GridMDP:
             raise ValueError("grid must be set to map world points to states, got None")
         cell = self.grid.world_to_cell(np.asarray(xy, dtype=np.float64).reshape(1, 2))[0]
         return self.state_of(cell, snap=snap)
+
+    def reaches_terminal(self, start: int) -> bool:
+        """Whether a terminal state can be reached from state ``start`` (breadth-first over
+        the intended moves; slips only add moves between neighbours). A positive value of
+        ``start`` does not tell: reward paid on arrival in non-terminal states is collected
+        without ever reaching a terminal one."""
+        if self.terminal[start]:
+            return True
+        n = self.n_states
+        moves = self.next_state.shape[1]
+        succ = np.asarray(self.next_state)[:, :, 0].reshape(-1)
+        graph = sparse.csr_matrix((np.ones(succ.size, dtype=np.int8), (np.repeat(np.arange(n), moves), succ)),
+                                  shape=(n, n))
+        order = csgraph.breadth_first_order(graph, int(start), directed=True, return_predecessors=False)
+        return bool(np.asarray(self.terminal)[order].any())
 
 
 def inflate(grid_free: Any, radius_cells: float, *, unknown_is_free: bool = False) -> NDArray[np.bool_]:

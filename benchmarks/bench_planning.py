@@ -162,6 +162,12 @@ def _absorbing(mdp: GridMDP) -> tuple[int, Any, Any, Any]:
     return n, term, ns, pr
 
 
+def _paid(mdp: GridMDP, ns: NDArray[np.int32]) -> NDArray[np.float64]:
+    """The reward each outcome ``ns`` (S, 8, 3) pays: its arrival reward, 0 for a blocked move."""
+    stay = ns == np.arange(ns.shape[0])[:, None, None]
+    return np.where(stay, 0.0, np.asarray(mdp.reward)[ns])
+
+
 def tensor_to_csr(mdp: GridMDP) -> tuple[list[sparse.csr_matrix], NDArray[np.float64]]:
     """pymdptoolbox inputs in O(S): P[a] (S, S) CSR, R (S, A) expected arrival reward.
 
@@ -170,7 +176,7 @@ def tensor_to_csr(mdp: GridMDP) -> tuple[list[sparse.csr_matrix], NDArray[np.flo
     rows = np.repeat(np.arange(n), 3)
     P = [sparse.csr_matrix((pr[:, a, :].ravel(), (rows, ns[:, a, :].ravel())), shape=(n, n))
          for a in range(8)]
-    R = (pr * np.asarray(mdp.reward)[ns]).sum(-1)  # paid on arrival, terminal or not
+    R = (pr * _paid(mdp, ns)).sum(-1)  # paid on arrival, terminal or not; not for a blocked move
     R[term] = 0.0
     return P, R
 
@@ -190,7 +196,7 @@ def tensor_to_sa(mdp: GridMDP) -> tuple[Any, ...]:
     L = keep.size
     Q = sparse.csr_matrix((prk.ravel(), (np.repeat(np.arange(L), 3), nsk.ravel())),
                           shape=(L, n))
-    R = (prk * np.asarray(mdp.reward)[nsk]).sum(-1)
+    R = (prk * np.where(nsk == s_idx[:, None], 0.0, np.asarray(mdp.reward)[nsk])).sum(-1)
     R[term[s_idx]] = 0.0
     return R, Q, s_idx, a_idx
 
@@ -202,9 +208,10 @@ def numpy_vi(mdp: GridMDP, s0: int, tol: float) -> dict[str, Any]:
     cont = ~term
     V = np.zeros(mdp.n_states)
     sweeps = 0
+    stay = ns == np.arange(mdp.n_states)[:, None, None]
     while True:
         arrive = r + GAMMA * V * cont
-        Vn = np.einsum("sak,sak->sa", pr, arrive[ns]).max(axis=1)
+        Vn = (np.einsum("sak,sak->sa", pr, arrive[ns]) - np.einsum("sak,sak->sa", pr * stay, r[ns])).max(axis=1)
         Vn[term] = 0.0
         res = float(np.abs(Vn - V).max())
         V = Vn

@@ -57,7 +57,8 @@ Decided here where the paper is silent:
   of those is left either (``camera_coverage``).
 - **Steering.** Pure pursuit steers to the farthest path point within ``lookahead`` that
   the robot's disk reaches in a straight line on the map, so it does not cut the path's
-  corners into a door frame.
+  corners into a door frame. Off the planning states (too near an obstacle) it first
+  drives to the state the plan starts from; inside that state's cell it is on the plan.
 - **Existence before declaring.** Each object carries a probability that it exists,
   updated every frame by a Bernoulli existence filter
   (:class:`~semsearch.mapping.existence.ExistenceFilter`) from whether the detector reported
@@ -645,6 +646,12 @@ class SearchAgent:
         #: Prior existence probability of each object of the saved map at the first frame
         #: (its saved existence times the mobility model's probability that it stayed).
         self.remembered_existence: dict[int, float] = {}
+        # Ids of the objects that hold a saved map's belief (merges carry it on), and this
+        # mission's class evidence of each: the sum of log p(L | c) of the detections
+        # associated with it in this mission (_check_done).
+        self._from_memory: set[int] = set()
+        self._mission_loglik: dict[int, NDArray[np.float64]] = {}
+        self._mission_votes: dict[int, list[int]] = {}  # [detections explained best as the target, all]
         self._goal: Goal | None = None
         self._planned = False
         self._solution: Solution | None = None
@@ -764,6 +771,8 @@ class SearchAgent:
         self._retry_blocked(obs.time, grid)
         detections = list(obs.detections)
         change = self._objects.update(detections, pose, pose_cov, obs.time)
+        if self._from_memory:
+            self._gather_mission_evidence(change, detections)
         self._seen_now = {i for i in change.assignment if i >= 0}
         self._seen_as = {int(i): d for d, i in zip(detections, change.assignment) if i >= 0}
         self._now = float(obs.time)
@@ -817,6 +826,7 @@ class SearchAgent:
                 cls = self._objects.classes[o.most_likely_class]
                 r = o.existence * self._mobility.existence(cls, float(obs.time) - o.last_seen)
                 self.remembered_existence[o.id] = r
+                self._from_memory.add(o.id)
                 self._existence.birth(o.id, r)
             self._objects.set_existence(self.remembered_existence)
         if self._coverage is not None and obs.scan_ranges is not None and obs.scan_angles is not None:
@@ -1011,7 +1021,8 @@ class SearchAgent:
         from within ``visibility_range`` (the robot stands in its visibility region), the
         pose belief not lost. An object known only from an earlier mission's map must be
         looked at again first, and is declared only by a detection the detector model
-        explains best as the target (:meth:`_detected_as_target`).
+        explains best as the target (:meth:`_detected_as_target`), once this mission's
+        detections of it alone make it the target (:meth:`_mission_confirms`).
 
         Its class belief comes from the earlier mission's many detections, so one detection
         of a small object at its place (a remote control on the stand the television stood
@@ -1025,10 +1036,60 @@ class SearchAgent:
                 break
             obj = fused.objects[int(i)]
             if obj.id in self._seen_now and self._in_range(obj):
-                if obj.id in self.remembered_existence and not self._detected_as_target(obj.id):
+                if obj.id in self._from_memory and not (
+                    self._detected_as_target(obj.id) and self._mission_confirms(obj)
+                ):
                     continue
                 return (obj, float(probs[i]))
         return None
+
+    def _gather_mission_evidence(self, change: Any, detections: list[Any]) -> None:
+        """Add this frame's detections of the objects from the saved map to their mission
+        evidence (merges carry both the memory and the evidence on to the object kept)."""
+        ev = self._mission_loglik
+        for kept, removed in change.merged:
+            if removed in self._from_memory:
+                self._from_memory.discard(removed)
+                self._from_memory.add(kept)
+            if removed in ev:
+                old = ev.pop(removed)
+                ev[kept] = old if kept not in ev else ev[kept] + old
+            if removed in self._mission_votes:
+                k, n = self._mission_votes.pop(removed)
+                votes = self._mission_votes.setdefault(kept, [0, 0])
+                votes[0] += k
+                votes[1] += n
+        model = self._objects.detector_model
+        for det, oid in zip(detections, change.assignment):
+            if oid >= 0 and oid in self._from_memory:
+                ll = np.asarray(model.log_likelihood(det.confidences), dtype=np.float64)
+                ev[oid] = ll if oid not in ev else ev[oid] + ll
+                votes = self._mission_votes.setdefault(oid, [0, 0])
+                votes[0] += int(int(np.argmax(ll)) in self._target_cols)
+                votes[1] += 1
+
+    def _mission_confirms(self, obj: Any) -> bool:
+        """This mission's detections alone make ``obj`` the target: P(exists) times the
+        class posterior of its mission evidence under a uniform prior (the belief a fresh
+        object would hold from them) passes 1 - epsilon, and most of them, one by one, are
+        explained best as the target.
+
+        The earlier mission's class belief says where to look, not what stands there now.
+        Where a moved television stood, the detections of the objects left on its stand (a
+        key chain, a pencil, a desk lamp, the dresser) were associated with the remembered
+        television, and one in about 150 ranks the target first: one such detection
+        declared the television there. The posterior of their summed likelihoods assumes
+        they come from one object and, of ten detections of four classes, chose the
+        television, which no class explains worse than the others do; that one in eleven
+        of them looked like a television says they do not come from one (lifelong bench,
+        session 12)."""
+        ev = self._mission_loglik.get(obj.id)
+        votes = self._mission_votes.get(obj.id)
+        if ev is None or votes is None or 2 * votes[0] <= votes[1]:
+            return False
+        post = np.exp(ev - ev.max())
+        post /= post.sum()
+        return obj.existence * float(np.sum(post[self._target_cols])) > 1.0 - self.params.epsilon
 
     def _detected_as_target(self, object_id: int) -> bool:
         """This frame's detection of ``object_id`` has its maximum likelihood class under
@@ -1531,16 +1592,8 @@ class SearchAgent:
                                "in a planning cell that sees the object; stepping to where it does")
                 return
             if at_goal and goal.status is MissionStatus.EXPLORE:
-                # Standing at a frontier that is still there: it cannot be explored from here.
-                near = _near(grid, goal.target_mask, pose, cfg.exhausted_radius)
-                if not near.any():
-                    near = goal.target_mask
-                face = self._unfaced(obs, grid, pose)
-                if face is not None:
-                    self._set_plan(goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
-                                   "at a frontier the detector has not faced; turning to it", face=face)
+                if self._stand_at_frontier(goal, coarse, obs, grid, pose, t0):
                     return
-                self._mark_exhausted(grid, near)
                 continue
             if at_goal:  # in the visibility region: look at the object
                 self._status = goal.status
@@ -1586,6 +1639,18 @@ class SearchAgent:
                 self._record(obs, t0, solve_time, sol, "no reachable reward: " + goal.status.value)
                 continue
             path = self._path_of(sol, mdp, s0, coarse)
+            if goal.status is MissionStatus.EXPLORE and len(path) <= 2 and not mdp.terminal[
+                mdp.state_of(coarse.world_to_cell(path[-1:])[0], snap=True)
+            ]:
+                # The greedy policy goes back and forth where the robot stands, between
+                # states the reward's Gaussian pays on arrival, instead of leading to a
+                # frontier: nothing better is reachable than what the robot reaches here,
+                # so this is a frontier the robot stands at (traced: in a room with no
+                # target the robot shuttled between two cells at its frontier until the
+                # time ran out).
+                if self._stand_at_frontier(goal, coarse, obs, grid, pose, t0):
+                    return
+                continue
             self._heading_to = path[-1].copy() if goal.status is MissionStatus.EXPLORE and len(path) else None
             self._status = goal.status
             self._mdp = mdp
@@ -1604,6 +1669,30 @@ class SearchAgent:
             0.0,
             f"no reachable goal in {_MAX_GOAL_ATTEMPTS} attempts; looking around",
         )
+
+    def _stand_at_frontier(
+        self, goal: Goal, coarse: OccupancyGrid, obs: Observation, grid: OccupancyGrid,
+        pose: NDArray[np.float64], t0: float,
+    ) -> bool:
+        """Standing at a frontier that is still there, it cannot be explored from here: turn
+        the detector to what it has not faced (True: that plan is set), or mark the goal's
+        frontier cells within ``exhausted_radius`` exhausted (False: plan again)."""
+        near = _near(grid, goal.target_mask, pose, self.config.exhausted_radius)
+        if not near.any() and goal.edges:
+            # None within reach of the scan: the frontier edge nearest the robot.
+            xy = [grid.cell_to_world(e.cells) for e in goal.edges]
+            k = int(np.argmin([np.min(np.hypot(*(c - pose[:2]).T)) for c in xy]))
+            near = np.zeros(grid.shape, dtype=bool)
+            near[goal.edges[k].cells[:, 0], goal.edges[k].cells[:, 1]] = True
+        elif not near.any():
+            near = goal.target_mask
+        face = self._unfaced(obs, grid, pose)
+        if face is not None:
+            self._set_plan(goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
+                           "at a frontier the detector has not faced; turning to it", face=face)
+            return True
+        self._mark_exhausted(grid, near)
+        return False
 
     def _unfaced(
         self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64]
@@ -1851,9 +1940,13 @@ class SearchAgent:
             return 0.0, cfg.max_omega  # nothing to follow: turn in place and look around
         d = np.hypot(path[:, 0] - x, path[:, 1] - y)
         cell = self._coarse.resolution if self._coarse is not None else cfg.lookahead
-        if self._approach and d[0] > 0.5 * cell:
+        if self._approach and max(abs(path[0, 0] - x), abs(path[0, 1] - y)) > 0.5 * cell:
             # Off the planning states (too near an obstacle): first go to the state the plan
-            # starts from, which is the nearest safe one, turning before driving.
+            # starts from, which is the nearest safe one, turning before driving. Inside the
+            # start state's own cell the robot is on the plan already: turning to the cell's
+            # centre, a few centimetres away in any direction, took longer than a replan
+            # period, and each replan's centre lay in another direction (traced on the ipa
+            # lab_intel: 35 s of turning in place).
             tx, ty = path[0]
         else:
             self._approach = False

@@ -569,3 +569,42 @@ def test_agent_config_has_no_look_timeout():
     """#14: a look ends by the existence belief (a detection, or misses where the planner
     put the robot to look), not by a timer."""
     assert "look_timeout" not in AgentConfig.__dataclass_fields__
+
+
+def _plan_east(agent):
+    """A plan on 0.2 m planning cells along row 2, eastward from cell (2, 2)."""
+    coarse = OccupancyGrid(data=np.zeros((10, 10), np.int8), resolution=0.2)
+    agent._coarse = coarse
+    agent._path_xy = coarse.cell_to_world(np.array([[2, c] for c in range(2, 8)])).astype(np.float64)
+    agent._approach = True
+    return agent._path_xy
+
+
+def test_inside_the_start_states_cell_the_robot_follows_the_plan():
+    """A new plan starts at the robot's planning cell; anywhere inside that cell the robot
+    is on the plan and steers as on any plan, never turning to the cell's centre first
+    (from a corner of its cell, 0.12 m from the centre, it turned up to 180 degrees, and
+    each replan's centre lay in another direction: 35 s of turning in place, ipa lab_intel).
+    Checked on a lattice of the cell (corners included) and eight headings."""
+    agent = SearchAgent("Television", CLASSES, prior=SemanticPrior.uniform(), config=SYNC)
+    offsets = np.linspace(-0.099, 0.099, 9)
+    for dx in offsets:
+        for dy in offsets:
+            for yaw in np.linspace(-np.pi, np.pi, 8, endpoint=False):
+                path = _plan_east(agent)
+                pose = np.array([path[0, 0] + dx, path[0, 1] + dy, yaw])
+                got = agent._control(pose)
+                agent._approach = False
+                assert got == agent._control(pose), (dx, dy, yaw)
+
+
+def test_off_the_start_states_cell_the_robot_first_turns_to_it():
+    """Outside its start state's cell (too near an obstacle to be a state) the robot turns
+    to that state before driving, where following the path would already drive."""
+    agent = SearchAgent("Television", CLASSES, prior=SemanticPrior.uniform(), config=SYNC)
+    path = _plan_east(agent)
+    pose = np.array([path[0, 0] - 0.15, path[0, 1], np.pi / 4])  # west of the cell, facing NE
+    v, w = agent._control(pose)
+    assert v == 0.0 and w < 0.0  # turning right, toward the state due east
+    agent._approach = False
+    assert agent._control(pose)[0] > 0.0

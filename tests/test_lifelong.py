@@ -188,22 +188,19 @@ def test_an_object_no_reachable_cell_sees_is_looked_for_and_then_given_up(prior)
     assert agent._find_object(0).existence < 0.01
 
 
-def test_a_remembered_object_is_declared_only_by_a_detection_that_looks_like_the_target(prior):
-    """A remembered television, certain of its class from the earlier mission, in a
-    vocabulary of 100 classes (a detector's confidences spread thin: a TV stand detection
-    gives the stand 0.13 and the television 0.045). That detection at the television's
-    place is associated with it, and moves the class belief too little to fall below 1 -
-    epsilon, so it declared the television (in the lifelong bench, where the television
-    had moved, at its old place: a remote control on the stand it stood on). The
-    television is declared by the first detection that the detector model explains best
-    as a television."""
+def _remembered_tv_in_100_classes(prior):
+    """An agent whose saved map holds one television at TV_XY, certain of its class, in a
+    vocabulary of 100 classes; and ``frame(k, top, other)``: the observation at time 0.1 k
+    of one detection at the television's place with confidence 0.13 for class ``top``,
+    0.045 for ``other`` and the rest spread evenly (a detector's confidences spread thin),
+    seen from 1.6 m."""
     from semsearch import Observation
     from semsearch.mapping import MapObject
     from semsearch.types import Detection
 
     classes = CLASSES + tuple(f"Thing{i}" for i in range(100 - len(CLASSES)))
     world = row_house()
-    tv_col, stand_col = classes.index("Television"), classes.index("TVStand")
+    tv_col = classes.index("Television")
     tv = MapObject(id=0, mean=TV_XY, cov=np.eye(2) * 0.01, class_probs=np.eye(len(classes))[tv_col],
                    n_observations=20, last_seen=0.0)
     fused = FusedMap.fuse(world.occupancy, (tv,), world.rooms, classes=classes, stamp=0.0)
@@ -219,9 +216,69 @@ def test_a_remembered_object_is_declared_only_by_a_detection_that_looks_like_the
         return Observation(time=0.1 * k, grid=world.occupancy, pose_mean=pose, pose_cov=np.eye(3) * 1e-6,
                            detections=(det,))
 
+    return classes, agent, frame
+
+
+def test_a_remembered_object_is_declared_only_on_this_missions_evidence(prior):
+    """A remembered television, certain of its class from the earlier mission, in a
+    vocabulary of 100 classes (a detector's confidences spread thin: a TV stand detection
+    gives the stand 0.13 and the television 0.045). That detection at the television's
+    place is associated with it, and moves the class belief too little to fall below 1 -
+    epsilon, so it declared the television (in the lifelong bench, where the television
+    had moved, at its old place: a remote control on the stand it stood on); so did, later,
+    one detection of another object that ranked the television first. The television is
+    declared on a detection the detector model explains best as a television, once this
+    mission's detections alone (their likelihoods under a uniform class prior, as a fresh
+    object's) make it the target with 1 - epsilon: at the frame the model says, not at the
+    first television-like one."""
+    classes, agent, frame = _remembered_tv_in_100_classes(prior)
+    tv_col, stand_col = classes.index("Television"), classes.index("TVStand")
+    model = agent._objects.detector_model
+    evidence = np.zeros(len(classes))
     cmd = agent.step(frame(0, stand_col, tv_col))
+    evidence += model.log_likelihood(frame(0, stand_col, tv_col).detections[0].confidences)
     assert cmd.declared is None
     assert agent.fused_map.objects[0].existence * agent.fused_map.objects[0].class_probs[tv_col] > 0.99
-    cmd = agent.step(frame(1, tv_col, stand_col))
+    due = None  # the first frame whose evidence alone makes the television sure
+    for k in range(1, 60):
+        obs = frame(k, tv_col, stand_col)
+        cmd = agent.step(obs)
+        evidence += model.log_likelihood(obs.detections[0].confidences)
+        post = np.exp(evidence - evidence.max())
+        sure = post[tv_col] / post.sum() * agent.fused_map.objects[0].existence > 1.0 - agent.params.epsilon
+        if due is None and sure:
+            due = k
+        if cmd.declared is not None:
+            break
+    assert due is not None and due > 1  # one television-like detection is not enough
+    assert k == due
     assert cmd.declared is not None and cmd.declared.class_name == "Television"
     assert np.hypot(*(np.asarray(cmd.declared.mean) - TV_XY)) < 0.2
+
+
+def test_a_remembered_object_is_not_declared_on_detections_of_the_objects_left_at_its_place(prior):
+    """Where a moved television stood, the objects left on its stand (a key chain, a
+    pencil, a lamp, the stand) are detected and associated with the remembered television.
+    Their summed likelihoods, read as one object's, make the television the best class
+    (each of them ranks it second, and each its own class first only once in four), and one
+    detection in the end ranks it first; the robot must not declare: most of this
+    mission's detections of the object do not look like a television (lifelong bench,
+    session 12: declared at the old place)."""
+    classes, agent, frame = _remembered_tv_in_100_classes(prior)
+    tv_col = classes.index("Television")
+    left = [classes.index(c) for c in ("Thing1", "Thing2", "Thing3", "TVStand")]
+    model = agent._objects.detector_model
+
+    frames = [frame(k, left[k % 4], tv_col) for k in range(12)] + [frame(12, tv_col, left[0])]
+    evidence = np.zeros(len(classes))
+    for obs in frames:
+        cmd = agent.step(obs)
+        evidence += model.log_likelihood(obs.detections[0].confidences)
+        assert cmd.declared is None, obs.time
+    # The summed evidence alone would have made it a television (what the posterior rule
+    # reads), and the last detection looks like one: only the majority rule stops it.
+    post = np.exp(evidence - evidence.max())
+    assert post[tv_col] / post.sum() * agent.fused_map.objects[0].existence > 1.0 - agent.params.epsilon
+    assert int(np.argmax(model.log_likelihood(frames[-1].detections[0].confidences))) == tv_col
+    assert agent._mission_votes[0] == [1, 13]  # all 13 went to the remembered television
+    assert agent.status != "DONE"

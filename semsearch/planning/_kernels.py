@@ -364,6 +364,35 @@ def _best_structured(s, nbr, p0, p1, reward, terminal, gamma, values):
     return best, best_a, worst
 
 
+@njit(inline="always")
+def _outcome_value(s, n, reward, terminal, gamma, values):
+    """What outcome ``n`` of a move from ``s`` is worth: :func:`_arrival` at ``n``, or
+    ``gamma * values[s]`` for a move that leaves the robot in ``s`` (it arrives nowhere)."""
+    if n == s:
+        return gamma * values[s]
+    return _arrival(n, reward, terminal, gamma, values)
+
+
+@njit
+def _best_structured_paid(s, nbr, p0, p1, reward, terminal, gamma, values):
+    """:func:`_best_structured` at a state with a reward, whose blocked moves pay nothing
+    (at a state without one they pay nothing as it is). A copy of its loop on purpose:
+    with the blocked-move branch in the one loop every backup was twice as slow."""
+    best = -np.inf
+    worst = np.inf
+    best_a = 0
+    for a in range(8):
+        q = p0 * _outcome_value(s, nbr[s, a], reward, terminal, gamma, values) + p1 * (
+            _outcome_value(s, nbr[s, (a + 7) % 8], reward, terminal, gamma, values)
+            + _outcome_value(s, nbr[s, (a + 1) % 8], reward, terminal, gamma, values))
+        if q > best:
+            best = q
+            best_a = a
+        if q < worst:
+            worst = q
+    return best, best_a, worst
+
+
 @njit
 def _best_tensor(s, next_state, prob, reward, terminal, gamma, values):
     """:func:`best_action` on the general ``(S, 8, 3)`` tensor (24 gathers)."""
@@ -384,16 +413,46 @@ def _best_tensor(s, next_state, prob, reward, terminal, gamma, values):
     return best, best_a, worst
 
 
+@njit
+def _best_tensor_paid(s, next_state, prob, reward, terminal, gamma, values):
+    """:func:`_best_tensor` at a state with a reward, whose blocked moves pay nothing (a
+    copy of its loop, as :func:`_best_structured_paid` is of its own)."""
+    best = -np.inf
+    worst = np.inf
+    best_a = 0
+    for a in range(8):
+        q = 0.0
+        for k in range(3):
+            q += prob[s, a, k] * _outcome_value(s, next_state[s, a, k], reward, terminal, gamma, values)
+        if q > best:
+            best = q
+            best_a = a
+        if q < worst:
+            worst = q
+    return best, best_a, worst
+
+
 @njit(inline="always")
 def best_action(s, next_state, prob, nbr, p0, p1, structured, reward, terminal, gamma, values):
     """Bellman backup of state ``s``: ``(max_a Q, argmax_a Q, min_a Q)``.
 
-    ``Q(s, a) = sum_k prob * (reward[s'] + gamma * values[s'] * (not terminal[s']))``;
-    ties go to the lowest action index.
+    ``Q(s, a) = sum_k prob * (reward[s'] [s' != s] + gamma * values[s'] * (not terminal[s']))``
+    (a blocked move, ``s' = s``, pays no reward: paid on every blocked move, a state's
+    reward made pressing against a wall worth ``reward / (1 - gamma)``, more than any
+    frontier it was a blurred share of, and the robot stood in such corners); ties go to
+    the lowest action index.
     """
+    # One return: a return per branch of this inlined dispatch made every backup 2.2x slower.
     if structured:
-        return _best_structured(s, nbr, p0, p1, reward, terminal, gamma, values)
-    return _best_tensor(s, next_state, prob, reward, terminal, gamma, values)
+        if reward[s] != 0.0:  # its blocked moves must not pay it (kept off the common path)
+            out = _best_structured_paid(s, nbr, p0, p1, reward, terminal, gamma, values)
+        else:
+            out = _best_structured(s, nbr, p0, p1, reward, terminal, gamma, values)
+    elif reward[s] != 0.0:
+        out = _best_tensor_paid(s, next_state, prob, reward, terminal, gamma, values)
+    else:
+        out = _best_tensor(s, next_state, prob, reward, terminal, gamma, values)
+    return out
 
 
 @njit

@@ -5,8 +5,9 @@ States are the free cells of a planning grid, indexed row-major (``s`` grows wit
 outcomes: the intended move with ``1 - slip`` and the moves 45 degrees to its left and
 right with ``slip / 2`` each. A move that leaves the grid, ends on a non-free cell, or is
 diagonal while one of its two orthogonal neighbours is not free (no corner cutting)
-leaves the robot where it is. Rewards are paid on *arrival* in a state; terminal
-(target) states are absorbing and worth 0 after arrival.
+leaves the robot where it is. Rewards are paid on *arrival* in a state (a move that
+leaves the robot where it is arrives nowhere and pays nothing); terminal (target) states
+are absorbing and worth 0 after arrival.
 
 Memory
 ------

@@ -3,8 +3,11 @@ Planning" and "Adaptation"; METHOD.md section 7).
 
 Value (rewards on arrival, absorbing targets, ``0 < gamma < 1``)::
 
-    V(s) = max_a sum_k prob[s, a, k] * (reward[s'] + gamma * V(s') * (not terminal[s'])),
+    V(s) = max_a sum_k prob[s, a, k] * (reward[s'] [s' != s] + gamma * V(s') * (not terminal[s'])),
     V = 0 on terminal states.
+
+A blocked move (``s' = s``) arrives nowhere and pays no reward: paid on every blocked
+move, a state's reward made pressing against a wall worth ``reward / (1 - gamma)``.
 
 Heuristic
 ---------

@@ -37,13 +37,20 @@ def dense_model(free: np.ndarray, slip: float) -> tuple[np.ndarray, list[tuple[i
     return P, cells
 
 
+def _stay(P: np.ndarray) -> np.ndarray:
+    """(8, S): the probability that action a leaves the robot in state s (blocked)."""
+    return np.diagonal(P, axis1=1, axis2=2)
+
+
 def exact_values(P: np.ndarray, reward: np.ndarray, terminal: np.ndarray, gamma: float,
                  tol: float = 1e-14) -> np.ndarray:
-    """V* by plain Jacobi value iteration to an absolute change below ``tol``."""
+    """V* by plain Jacobi value iteration to an absolute change below ``tol``. A blocked
+    move (the robot stays) pays no reward: only arriving in another state does."""
     V = np.zeros(P.shape[1])
     cont = ~terminal
+    stay = _stay(P)
     while True:
-        Q = P @ (reward + gamma * V * cont)
+        Q = P @ (reward + gamma * V * cont) - stay * reward
         Vn = Q.max(axis=0)
         Vn[terminal] = 0.0
         if np.max(np.abs(Vn - V)) < tol:
@@ -54,7 +61,7 @@ def exact_values(P: np.ndarray, reward: np.ndarray, terminal: np.ndarray, gamma:
 def q_values(P: np.ndarray, reward: np.ndarray, terminal: np.ndarray, gamma: float,
              V: np.ndarray) -> np.ndarray:
     """Q (8, S) of the values V."""
-    return P @ (reward + gamma * V * ~terminal)
+    return P @ (reward + gamma * V * ~terminal) - _stay(P) * reward
 
 
 def policy_value(P: np.ndarray, reward: np.ndarray, terminal: np.ndarray, gamma: float,
@@ -65,7 +72,7 @@ def policy_value(P: np.ndarray, reward: np.ndarray, terminal: np.ndarray, gamma:
     Pp = P[a, np.arange(n), :]
     Pp[terminal] = 0.0
     A = np.eye(n) - gamma * Pp * (~terminal)[None, :]
-    b = Pp @ reward
+    b = Pp @ reward - np.diagonal(Pp) * reward
     return np.linalg.solve(A, b)
 
 
@@ -93,9 +100,10 @@ def exact_values_sparse(mats: list, reward: np.ndarray, terminal: np.ndarray, ga
     """V* by Jacobi value iteration on sparse matrices, to a change below rtol * max|V|."""
     V = np.zeros(mats[0].shape[0])
     cont = ~terminal
+    stays = [m.diagonal() * reward for m in mats]  # a blocked move pays no reward
     while True:
         x = reward + gamma * V * cont
-        Vn = np.max(np.stack([m @ x for m in mats]), axis=0)
+        Vn = np.max(np.stack([m @ x - st for m, st in zip(mats, stays)]), axis=0)
         Vn[terminal] = 0.0
         if np.max(np.abs(Vn - V)) <= rtol * max(np.max(np.abs(Vn)), 1e-300):
             return Vn

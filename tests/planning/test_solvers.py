@@ -169,11 +169,30 @@ def test_start_off_free_space():
 
 
 def test_one_by_one():
+    # every action stays, and a move that stays arrives nowhere: the reward is never paid
     mdp = GridMDP.from_grid(np.ones((1, 1), bool), np.full((1, 1), 0.5), np.zeros((1, 1), bool))
     for method in ("lrtdp", "rtdp", "vi"):
         sol = solve(mdp, (0, 0), method=method, tol=1e-8)
-        assert sol.value_at((0, 0)) == pytest.approx(0.5 / 0.1, rel=1e-7)
-        assert sol.action_at((0, 0)) == -1  # every action stays: nothing to choose
+        assert sol.converged
+        assert sol.value_at((0, 0)) == pytest.approx(0.0, abs=1e-12)
+        assert sol.action_at((0, 0)) == -1  # every action is worth the same: nothing to choose
+
+
+def test_pressing_into_a_wall_pays_nothing():
+    # A dead end with a little reward (the Gaussian's share on a state next to a wall) and
+    # a target two cells away, no slip, gamma 0.9. Were the reward paid on every blocked
+    # move, staying would be worth 0.1 / (1 - 0.9) = 1.0 > 0.9 (the target), and the greedy
+    # path would end where it starts; it is worth nothing, so the robot goes: V(0) = 0.9,
+    # V(1) = 1 (the way back and forth, 0.1 / (1 - 0.81) = 0.53, is worth less).
+    free = np.ones((1, 3), bool)
+    reward = np.array([[0.1, 0.0, 1.0]])
+    terminal = np.array([[False, False, True]])
+    mdp = GridMDP.from_grid(free, reward, terminal, slip=0.0)
+    for method in ("lrtdp", "rtdp", "vi"):
+        sol = solve(mdp, (0, 0), gamma=0.9, method=method, tol=1e-10, rng=0)
+        assert sol.value_at((0, 0)) == pytest.approx(0.9, rel=1e-8)
+        assert sol.value_at((0, 1)) == pytest.approx(1.0, rel=1e-8)
+        assert sol.path((0, 0)).tolist() == [[0, 0], [0, 1], [0, 2]]
 
 
 def test_argument_errors():

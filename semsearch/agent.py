@@ -1080,9 +1080,9 @@ class SearchAgent:
         television, and one in about 150 ranks the target first: one such detection
         declared the television there. The posterior of their summed likelihoods assumes
         they come from one object and, of ten detections of four classes, chose the
-        television, which no class explains worse than the others do; that one in eleven
-        of them looked like a television says they do not come from one (lifelong bench,
-        session 12)."""
+        television, which explains none of them best but none of them badly; that one in
+        eleven looked like a television says they do not come from one object (lifelong
+        bench, session 12)."""
         ev = self._mission_loglik.get(obj.id)
         votes = self._mission_votes.get(obj.id)
         if ev is None or votes is None or 2 * votes[0] <= votes[1]:

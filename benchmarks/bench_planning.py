@@ -162,9 +162,12 @@ def _absorbing(mdp: GridMDP) -> tuple[int, Any, Any, Any]:
     return n, term, ns, pr
 
 
-def _paid(mdp: GridMDP, ns: NDArray[np.int32]) -> NDArray[np.float64]:
-    """The reward each outcome ``ns`` (S, 8, 3) pays: its arrival reward, 0 for a blocked move."""
-    stay = ns == np.arange(ns.shape[0])[:, None, None]
+def _paid(mdp: GridMDP, ns: NDArray[np.int32], src: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
+    """The reward each outcome ``ns`` pays: its arrival reward, 0 for a blocked move (an
+    outcome equal to the state it leaves, ``src`` per leading row; by default row ``i`` of
+    an (S, 8, 3) tensor leaves state ``i``)."""
+    src = np.arange(ns.shape[0]) if src is None else np.asarray(src)
+    stay = ns == src.reshape(src.shape + (1,) * (ns.ndim - 1))
     return np.where(stay, 0.0, np.asarray(mdp.reward)[ns])
 
 
@@ -196,7 +199,7 @@ def tensor_to_sa(mdp: GridMDP) -> tuple[Any, ...]:
     L = keep.size
     Q = sparse.csr_matrix((prk.ravel(), (np.repeat(np.arange(L), 3), nsk.ravel())),
                           shape=(L, n))
-    R = (prk * np.where(nsk == s_idx[:, None], 0.0, np.asarray(mdp.reward)[nsk])).sum(-1)
+    R = (prk * _paid(mdp, nsk, s_idx)).sum(-1)
     R[term[s_idx]] = 0.0
     return R, Q, s_idx, a_idx
 
@@ -204,14 +207,13 @@ def tensor_to_sa(mdp: GridMDP) -> tuple[Any, ...]:
 def numpy_vi(mdp: GridMDP, s0: int, tol: float) -> dict[str, Any]:
     """Plain NumPy Jacobi VI on the (S, 8, 3) tensor, with the same relative stop."""
     ns, pr = np.asarray(mdp.next_state), np.asarray(mdp.prob)
-    r, term = np.asarray(mdp.reward), np.asarray(mdp.terminal)
+    term = np.asarray(mdp.terminal)
     cont = ~term
     V = np.zeros(mdp.n_states)
     sweeps = 0
-    stay = ns == np.arange(mdp.n_states)[:, None, None]
+    paid = _paid(mdp, ns)
     while True:
-        arrive = r + GAMMA * V * cont
-        Vn = (np.einsum("sak,sak->sa", pr, arrive[ns]) - np.einsum("sak,sak->sa", pr * stay, r[ns])).max(axis=1)
+        Vn = np.einsum("sak,sak->sa", pr, paid + GAMMA * (V * cont)[ns]).max(axis=1)
         Vn[term] = 0.0
         res = float(np.abs(Vn - V).max())
         V = Vn

@@ -509,6 +509,29 @@ _PLAN_FIELDS = (
 )
 
 
+@dataclass(slots=True)
+class _MissionEvidence:
+    """This mission's class evidence of an object from a saved map
+    (:meth:`SearchAgent._mission_confirms`)."""
+
+    loglik: NDArray[np.float64]  #: sum of log p(L | c) of its detections in this mission
+    target_votes: int = 0  #: how many of them have a target class as their most likely one
+    n: int = 0  #: how many there were
+    last_is_target: bool = False  #: the latest one has (this frame's, when it was detected)
+
+    def add(self, loglik: NDArray[np.float64], is_target: bool) -> None:
+        self.loglik = self.loglik + loglik
+        self.target_votes += int(is_target)
+        self.n += 1
+        self.last_is_target = is_target
+
+    def absorb(self, other: _MissionEvidence) -> None:
+        """Take the evidence of an object merged into this one."""
+        self.loglik = self.loglik + other.loglik
+        self.target_votes += other.target_votes
+        self.n += other.n
+
+
 @dataclass(frozen=True, slots=True)
 class _PlanState:
     """What a replan may add to, as it was when the replan started."""
@@ -646,12 +669,9 @@ class SearchAgent:
         #: Prior existence probability of each object of the saved map at the first frame
         #: (its saved existence times the mobility model's probability that it stayed).
         self.remembered_existence: dict[int, float] = {}
-        # Ids of the objects that hold a saved map's belief (merges carry it on), and this
-        # mission's class evidence of each: the sum of log p(L | c) of the detections
-        # associated with it in this mission (_check_done).
-        self._from_memory: set[int] = set()
-        self._mission_loglik: dict[int, NDArray[np.float64]] = {}
-        self._mission_votes: dict[int, list[int]] = {}  # [detections explained best as the target, all]
+        # This mission's class evidence of each object that holds a saved map's belief
+        # (merges carry it on to the object kept), by id (_check_done).
+        self._mission_evidence: dict[int, _MissionEvidence] = {}
         self._goal: Goal | None = None
         self._planned = False
         self._solution: Solution | None = None
@@ -684,8 +704,6 @@ class SearchAgent:
         self._face: NDArray[np.float64] | None = None
         self._faced: NDArray[np.float64] | None = None
         self._seen_now: set[int] = set()
-        #: This frame's detection associated with each object seen now.
-        self._seen_as: dict[int, Any] = {}
         cfg = self.config
         self._existence = ExistenceFilter(
             ExistenceModel(recall=cfg.detection_probability, false_positive_rate=cfg.false_positive_rate,
@@ -771,10 +789,9 @@ class SearchAgent:
         self._retry_blocked(obs.time, grid)
         detections = list(obs.detections)
         change = self._objects.update(detections, pose, pose_cov, obs.time)
-        if self._from_memory:
+        if self._mission_evidence:
             self._gather_mission_evidence(change, detections)
         self._seen_now = {i for i in change.assignment if i >= 0}
-        self._seen_as = {int(i): d for d, i in zip(detections, change.assignment) if i >= 0}
         self._now = float(obs.time)
         self._update_existence(change, detections, pose, pose_cov, grid)
         rooms = self._update_rooms(grid)
@@ -826,7 +843,7 @@ class SearchAgent:
                 cls = self._objects.classes[o.most_likely_class]
                 r = o.existence * self._mobility.existence(cls, float(obs.time) - o.last_seen)
                 self.remembered_existence[o.id] = r
-                self._from_memory.add(o.id)
+                self._mission_evidence[o.id] = _MissionEvidence(np.zeros(len(self._objects.classes)))
                 self._existence.birth(o.id, r)
             self._objects.set_existence(self.remembered_existence)
         if self._coverage is not None and obs.scan_ranges is not None and obs.scan_angles is not None:
@@ -1021,8 +1038,8 @@ class SearchAgent:
         from within ``visibility_range`` (the robot stands in its visibility region), the
         pose belief not lost. An object known only from an earlier mission's map must be
         looked at again first, and is declared only by a detection the detector model
-        explains best as the target (:meth:`_detected_as_target`), once this mission's
-        detections of it alone make it the target (:meth:`_mission_confirms`).
+        explains best as the target, once this mission's detections of it alone make it
+        the target (:meth:`_mission_confirms`).
 
         Its class belief comes from the earlier mission's many detections, so one detection
         of a small object at its place (a remote control on the stand the television stood
@@ -1036,8 +1053,9 @@ class SearchAgent:
                 break
             obj = fused.objects[int(i)]
             if obj.id in self._seen_now and self._in_range(obj):
-                if obj.id in self._from_memory and not (
-                    self._detected_as_target(obj.id) and self._mission_confirms(obj)
+                evidence = self._mission_evidence.get(obj.id)
+                if evidence is not None and not (
+                    evidence.last_is_target and self._mission_confirms(evidence, obj.existence)
                 ):
                     continue
                 return (obj, float(probs[i]))
@@ -1045,31 +1063,23 @@ class SearchAgent:
 
     def _gather_mission_evidence(self, change: Any, detections: list[Any]) -> None:
         """Add this frame's detections of the objects from the saved map to their mission
-        evidence (merges carry both the memory and the evidence on to the object kept)."""
-        ev = self._mission_loglik
+        evidence (an object merged into another hands its evidence on)."""
+        ev = self._mission_evidence
         for kept, removed in change.merged:
-            if removed in self._from_memory:
-                self._from_memory.discard(removed)
-                self._from_memory.add(kept)
-            if removed in ev:
-                old = ev.pop(removed)
-                ev[kept] = old if kept not in ev else ev[kept] + old
-            if removed in self._mission_votes:
-                k, n = self._mission_votes.pop(removed)
-                votes = self._mission_votes.setdefault(kept, [0, 0])
-                votes[0] += k
-                votes[1] += n
+            gone = ev.pop(removed, None)
+            if gone is not None:
+                if kept in ev:
+                    ev[kept].absorb(gone)
+                else:
+                    ev[kept] = gone
         model = self._objects.detector_model
         for det, oid in zip(detections, change.assignment):
-            if oid >= 0 and oid in self._from_memory:
+            if oid >= 0 and oid in ev:
                 ll = np.asarray(model.log_likelihood(det.confidences), dtype=np.float64)
-                ev[oid] = ll if oid not in ev else ev[oid] + ll
-                votes = self._mission_votes.setdefault(oid, [0, 0])
-                votes[0] += int(int(np.argmax(ll)) in self._target_cols)
-                votes[1] += 1
+                ev[oid].add(ll, int(np.argmax(ll)) in self._target_cols)
 
-    def _mission_confirms(self, obj: Any) -> bool:
-        """This mission's detections alone make ``obj`` the target: P(exists) times the
+    def _mission_confirms(self, evidence: _MissionEvidence, existence: float) -> bool:
+        """This mission's detections alone make an object the target: P(exists) times the
         class posterior of its mission evidence under a uniform prior (the belief a fresh
         object would hold from them) passes 1 - epsilon, and most of them, one by one, are
         explained best as the target.
@@ -1083,22 +1093,11 @@ class SearchAgent:
         television, which explains none of them best but none of them badly; that one in
         eleven looked like a television says they do not come from one object (lifelong
         bench, session 12)."""
-        ev = self._mission_loglik.get(obj.id)
-        votes = self._mission_votes.get(obj.id)
-        if ev is None or votes is None or 2 * votes[0] <= votes[1]:
+        if 2 * evidence.target_votes <= evidence.n:
             return False
-        post = np.exp(ev - ev.max())
+        post = np.exp(evidence.loglik - evidence.loglik.max())
         post /= post.sum()
-        return obj.existence * float(np.sum(post[self._target_cols])) > 1.0 - self.params.epsilon
-
-    def _detected_as_target(self, object_id: int) -> bool:
-        """This frame's detection of ``object_id`` has its maximum likelihood class under
-        the detector model (the largest log p(L | c)) among the target's classes."""
-        det = self._seen_as.get(object_id)
-        if det is None:
-            return False
-        loglik = self._objects.detector_model.log_likelihood(det.confidences)
-        return int(np.argmax(loglik)) in self._target_cols
+        return existence * float(np.sum(post[self._target_cols])) > 1.0 - self.params.epsilon
 
     def _in_region(self, obj: Any) -> bool:
         """The robot's cell (or a neighbour, :func:`_sees_from`) lies in the visibility

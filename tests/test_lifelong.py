@@ -280,5 +280,6 @@ def test_a_remembered_object_is_not_declared_on_detections_of_the_objects_left_a
     post = np.exp(evidence - evidence.max())
     assert post[tv_col] / post.sum() * agent.fused_map.objects[0].existence > 1.0 - agent.params.epsilon
     assert int(np.argmax(model.log_likelihood(frames[-1].detections[0].confidences))) == tv_col
-    assert agent._mission_votes[0] == [1, 13]  # all 13 went to the remembered television
+    record = agent._mission_evidence[0]
+    assert (record.target_votes, record.n) == (1, 13)  # all 13 went to the remembered television
     assert agent.status != "DONE"

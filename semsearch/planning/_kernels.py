@@ -377,7 +377,8 @@ def _outcome_value(s, n, reward, terminal, gamma, values):
 def _best_structured_paid(s, nbr, p0, p1, reward, terminal, gamma, values):
     """:func:`_best_structured` at a state with a reward, whose blocked moves pay nothing
     (at a state without one they pay nothing as it is). A copy of its loop on purpose:
-    with the blocked-move branch in the one loop every backup was twice as slow."""
+    with the blocked-move test in the one loop every backup was 1.8x as slow (47 against
+    26 ns on a 300 x 300 maze)."""
     best = -np.inf
     worst = np.inf
     best_a = 0

@@ -37,12 +37,17 @@ Decided here where the paper is silent:
   ``unreachable_retry``). While only such frontiers are left the robot looks around; it
   does not give up (a robot that starts in a pocket sees the way out only after turning).
 - **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
-  from there (an opening the sensor cannot see through) is marked exhausted and dropped;
+  from there (an opening the sensor cannot see through) is marked exhausted and dropped,
+  the cells of it in the sensor's line of sight (those behind the wall the robot stands
+  at are set aside as out of reach, for a retry);
   so is one that the range scans swept from within ``exhausted_radius`` and that is still
   there at the next replan (the robot drove past it and could not resolve it). Frontier
   cells that touch unknown space only through unknown cells against an obstacle (the
   unseen inside of a wall, a gap in its line of hits) are no way anywhere and are dropped
-  too. With every frontier exhausted and no candidate left, the mission ends FAILED.
+  too, and so are those around an unknown pocket smaller than the robot's footprint
+  enclosed by mapped cells (:func:`~semsearch.mapping.frontiers.unknown_pockets`: holes
+  the range sensor left in mapped space lead nowhere). With every frontier exhausted and
+  no candidate left, the mission ends FAILED.
 - **FAILED means nothing the robot fits through is left.** The paper explores frontier
   edges of at least delta cells; when none is left, edges as short as the robot's
   diameter plus clearance are explored before the mission may end FAILED (a doorway seen
@@ -109,7 +114,13 @@ from semsearch.mapping import (
     track_rooms,
 )
 from semsearch.mapping.existence import ExistenceFilter, ExistenceModel
-from semsearch.mapping.frontiers import FrontierEdge, detect_frontiers, frontier_cells_at, wall_leak_cells
+from semsearch.mapping.frontiers import (
+    FrontierEdge,
+    detect_frontiers,
+    frontier_cells_at,
+    unknown_pockets,
+    wall_leak_cells,
+)
 from semsearch.mapping.grid import OCCUPIED, merge_grids
 from semsearch.mapping.lifelong import MissionCoverage, remembered_visibility_region
 from semsearch.mapping.mobility import MobilityModel
@@ -1389,7 +1400,7 @@ class SearchAgent:
     def _frontier_detector(
         self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
     ) -> Sequence[FrontierEdge]:
-        view = self._explored(grid)
+        view = self._pocketless(self._explored(grid))
         edges = detect_frontiers(view, rooms, min_size)
         ex = self._exhausted
         if ex is None or ex.shape != grid.shape:
@@ -1418,6 +1429,16 @@ class SearchAgent:
                     )
                 )
         return out
+
+    def _pocketless(self, view: OccupancyGrid) -> OccupancyGrid:
+        """``view`` with its unknown pockets smaller than the robot's footprint (pi
+        robot_radius^2) set free: the free cells around such a hole are no frontier
+        (:func:`~semsearch.mapping.frontiers.unknown_pockets`)."""
+        r = self.config.robot_radius / view.resolution
+        pockets = unknown_pockets(view.data, int(math.pi * r * r))
+        if not pockets.any():
+            return view
+        return view.with_data(np.where(pockets, np.int8(0), view.data))
 
     def _explored_coverage(self) -> MissionCoverage | None:
         """The cells outside of which the map counts as unexplored: those the detector faced
@@ -1690,7 +1711,19 @@ class SearchAgent:
             self._set_plan(goal, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
                            "at a frontier the detector has not faced; turning to it", face=face)
             return True
-        self._mark_exhausted(grid, near)
+        # Exhausted are the cells the sensor could resolve from here and did not: those in
+        # its line of sight. The others (behind the wall the robot stands at, which the
+        # reward's Gaussian reaches through) are set aside as out of reach, for a retry
+        # (traced: a toilet room's frontier, exhausted from the far side of its wall, ended
+        # an R2V search FAILED with the toilet 2 m of driving away).
+        rc = np.argwhere(near)
+        seen = _seen_cells(grid, rc, pose, self.config.visibility_range[1])
+        hidden = np.zeros(grid.shape, dtype=bool)
+        hidden[rc[~seen, 0], rc[~seen, 1]] = True
+        if seen.any():
+            self._mark_exhausted(grid, near & ~hidden)
+        if hidden.any():
+            self._block(grid, hidden, obs.time)
         return False
 
     def _unfaced(

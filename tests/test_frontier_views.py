@@ -81,3 +81,68 @@ def test_seen_cells_are_those_in_range_with_a_clear_line_of_sight():
     want = np.array([np.hypot(*(p - pose[:2])) <= 1.2 and line_of_sight(grid, p, pose[:2], block_unknown=True)
                      for p in xy])
     np.testing.assert_array_equal(got, want)
+
+
+def _holey_room() -> np.ndarray:
+    """A mapped 4 m x 4 m room (0.05 m cells) with a doorway in its east wall to unknown
+    space, and a patch of salt holes (a checkerboard of unknown cells, one 8-connected
+    pocket of 18 cells) 1 m from the robot's start at (1.0, 2.0)."""
+    data = np.full((84, 100), -1, np.int8)
+    data[2:82, 2:82] = 0
+    data[2, 2:82] = data[81, 2:82] = data[2:82, 2] = data[2:82, 81] = 1
+    data[34:50, 81] = 0  # the doorway, 0.8 m
+    rows, cols = np.mgrid[36:42, 36:42]
+    data[rows[(rows + cols) % 2 == 0], cols[(rows + cols) % 2 == 0]] = -1
+    return data
+
+
+def test_salt_holes_in_a_mapped_room_are_no_frontier(prior, monkeypatch):
+    """Unknown cells enclosed by mapped ones, fewer than the robot's footprint, are no way
+    into unexplored space (R2V plan 7 of the dev sample: the robot drove back and forth for
+    230 s toward holes in a room it had mapped through a wall). The first plan heads for
+    the doorway, not the holes 1 m away; with the holes taken for a frontier it does not."""
+    import semsearch.agent as agent_module
+
+    data = _holey_room()
+    grid = OccupancyGrid(data=data, resolution=0.05)
+    door = grid.cell_to_world(np.array([[42, 81]]))[0]
+    holes = grid.cell_to_world(np.array([[38, 38], [39, 39]])).mean(axis=0)
+
+    def first_plan_end() -> np.ndarray:
+        agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+        cmd = agent.step(Observation(time=0.0, grid=grid, pose_mean=np.array([1.0, 2.0, 0.0]),
+                                     pose_cov=np.eye(3) * 1e-6))
+        assert cmd.status == "EXPLORE" and len(cmd.path)
+        return np.asarray(cmd.path[-1])
+
+    end = first_plan_end()
+    assert np.hypot(*(end - door)) < 0.6, end
+    monkeypatch.setattr(agent_module, "unknown_pockets", lambda data, n: np.zeros(data.shape, bool))
+    end = first_plan_end()
+    assert np.hypot(*(end - holes)) < 0.6, end  # the test's premise: holes attract the old plan
+
+
+def test_a_frontier_behind_the_wall_the_robot_stands_at_is_set_aside_not_exhausted(prior):
+    """The robot stands at a wall; beyond it, 0.2-0.7 m away, lies a frontier of a strip it
+    cannot enter, which the frontier reward's Gaussian (position sigma 0.3 m) reaches
+    through the wall, so the plan goes nowhere. The frontier cells within
+    ``exhausted_radius`` are not in the sensor's line of sight: they are set aside for a
+    retry, not exhausted (traced on an R2V plan: a toilet room's frontier exhausted from the
+    far side of its wall; the search ended FAILED with the toilet 2 m of driving away)."""
+    data = np.full((70, 100), -1, np.int8)
+    data[2:40, 2:98] = 0
+    data[1, 1:99] = data[40:42, 1:99] = 1
+    data[1:42, 1] = data[1:42, 98] = 1
+    data[42:50, 2:98] = 0  # the strip beyond the wall; its frontier is row 49
+    data[42:51, 1] = data[42:51, 98] = 1
+    grid = OccupancyGrid(data=data, resolution=0.05)
+    pose = np.array([2.5, 1.85, np.pi / 2])
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    frontier = np.argwhere((data == 0) & (np.arange(70) == 49)[:, None])
+    near = np.hypot(*(grid.cell_to_world(frontier) - pose[:2]).T) <= agent.config.exhausted_radius
+    assert near.sum() >= 15 and not _seen_cells(grid, frontier, pose, 10.0).any()  # the premise
+    for k in range(60):
+        agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.diag([0.09, 0.09, 1e-4])))
+    ex = agent._exhausted
+    assert ex is None or not ex[frontier[:, 0], frontier[:, 1]].any()
+    assert agent._blocked is not None and agent._blocked[0][frontier[near, 0], frontier[near, 1]].all()

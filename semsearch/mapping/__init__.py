@@ -15,6 +15,7 @@ from semsearch.mapping.frontiers import (
     detect_frontiers_canny,
     frontier_cells_at,
     frontier_mask,
+    unknown_pockets,
     wall_leak_cells,
 )
 from semsearch.mapping.fused import FusedMap
@@ -92,6 +93,7 @@ __all__ = [
     "save_map",
     "segment_rooms",
     "track_rooms",
+    "unknown_pockets",
     "update_object_position",
     "visibility_region",
     "wall_leak_cells",

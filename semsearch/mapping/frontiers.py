@@ -44,6 +44,7 @@ __all__ = [
     "detect_frontiers_canny",
     "frontier_cells_at",
     "frontier_mask",
+    "unknown_pockets",
     "wall_leak_cells",
 ]
 
@@ -301,6 +302,70 @@ def frontier_cells_at(data: NDArray[np.int8], cells: NDArray[np.intp]) -> NDArra
                 near |= data[rr, cc] == UNKNOWN
     return np.asarray(out & near)
 
+
+def unknown_pockets(data: NDArray[np.int8], max_cells: int) -> NDArray[np.bool_]:
+    """(H, W) bool: the unknown cells of ``data`` that form pockets of at most ``max_cells``
+    cells enclosed by known cells, next to free space.
+
+    A pocket is an 8-connected component of unknown cells with at most ``max_cells``
+    cells, some cell 8-adjacent to a free cell, and no cell on an edge of the grid (the
+    space off the grid is unexplored, not known); its 8-neighbours are then all known. It
+    is no way into unexplored space: the cells around it are mapped, so exploring its
+    border can at most map the pocket itself. The range sensor leaves pockets where no
+    beam happened to end or pass (the holes of a room seen through a doorway, salt noise
+    on a blurred map); a frontier detector that takes the free cells around them for a
+    frontier sends the robot to look into holes it cannot resolve from where it may stand
+    (traced on an R2V apartment: 230 s of driving back and forth toward a room behind a
+    wall). Larger components are kept, however enclosed: an unseen room behind a closed
+    door is one.
+
+    Computed inside the free cells' bounding box grown by ``max_cells + 1``: a component
+    next to a free cell that reaches that box's edge has more than ``max_cells`` cells, so
+    the result is the whole grid's.
+
+    Parameters
+    ----------
+    data : (H, W) ndarray of int8
+        An occupancy grid's cells (-1 unknown, 0 free, 1 occupied).
+    max_cells : int
+        The largest pocket [cells], >= 0 (0: no pockets).
+
+    Examples
+    --------
+    >>> data = np.zeros((5, 7), np.int8); data[2, 2] = -1; data[:, 5:] = -1
+    >>> unknown_pockets(data, 4).astype(int)[2].tolist()  # (2, 2) is a pocket; the band is not
+    [0, 0, 1, 0, 0, 0, 0]
+    """
+    if isinstance(max_cells, bool) or not isinstance(max_cells, (int, np.integer)) or max_cells < 0:
+        raise ValueError(f"max_cells must be an int >= 0 [cells], got {max_cells!r}")
+    out = np.zeros(data.shape, dtype=bool)
+    free = data == FREE
+    box = support_box(free, int(max_cells) + 1)
+    unknown = data[box] == UNKNOWN
+    if max_cells == 0 or not unknown.any():
+        return out
+    labels, n = ndi.label(unknown, structure=_EIGHT)
+    area = np.bincount(labels.ravel(), minlength=n + 1)
+    ok = np.zeros(n + 1, dtype=bool)
+    near_free = ndi.binary_dilation(free[box], structure=_EIGHT) & unknown
+    ok[labels[near_free]] = True
+    ok &= area <= int(max_cells)
+    ok[0] = False
+    h, w = data.shape
+    rim = []  # the grid's own edges that lie in the box
+    if box[0].start == 0:
+        rim.append(labels[0, :])
+    if box[0].stop == h:
+        rim.append(labels[-1, :])
+    if box[1].start == 0:
+        rim.append(labels[:, 0])
+    if box[1].stop == w:
+        rim.append(labels[:, -1])
+    if rim:
+        ok[np.concatenate(rim)] = False
+    if ok.any():
+        out[box] = ok[labels]
+    return out
 
 def wall_leak_cells(data: NDArray[np.int8], cells: NDArray[np.intp]) -> NDArray[np.bool_]:
     """(N,) bool: which of the frontier ``cells`` (row, col) touch unknown space only through

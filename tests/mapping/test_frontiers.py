@@ -22,6 +22,7 @@ from semsearch.mapping.frontiers import (
     detect_frontiers,
     detect_frontiers_canny,
     frontier_mask,
+    unknown_pockets,
 )
 from semsearch.params import SearchParams
 from tests.strategies import occupancy_grids
@@ -197,6 +198,85 @@ def test_canny_variant_returns_free_cells_and_whole_components(grid, min_size):
         seen[e.cells[:, 0], e.cells[:, 1]] = True
     # The edges are the 8-connected components of their union.
     assert as_sets(edges) == reference_components(seen, min_size)
+
+
+# --------------------------------------------------------------------------- unknown pockets
+
+
+def reference_pockets(data: np.ndarray, max_cells: int) -> np.ndarray:
+    """Unknown pockets by breadth-first flood fill over the whole grid (no scipy)."""
+    h, w = data.shape
+    seen = np.zeros((h, w), bool)
+    out = np.zeros((h, w), bool)
+    for r in range(h):
+        for c in range(w):
+            if data[r, c] != -1 or seen[r, c]:
+                continue
+            comp, queue, seen[r, c] = [], [(r, c)], True
+            while queue:
+                i, j = queue.pop()
+                comp.append((i, j))
+                for di in (-1, 0, 1):
+                    for dj in (-1, 0, 1):
+                        a, b = i + di, j + dj
+                        if 0 <= a < h and 0 <= b < w and not seen[a, b] and data[a, b] == -1:
+                            seen[a, b] = True
+                            queue.append((a, b))
+            on_edge = any(i in (0, h - 1) or j in (0, w - 1) for i, j in comp)
+            next_to_free = any(
+                data[a, b] == 0
+                for i, j in comp
+                for a in range(max(i - 1, 0), min(i + 2, h))
+                for b in range(max(j - 1, 0), min(j + 2, w))
+            )
+            if len(comp) <= max_cells and not on_edge and next_to_free:
+                for i, j in comp:
+                    out[i, j] = True
+    return out
+
+
+@st.composite
+def sparse_unknown_grids(draw):
+    """Mostly known grids with unknown blobs of a few cells: many pockets, some not."""
+    h, w = draw(st.integers(1, 24)), draw(st.integers(1, 24))
+    data = np.zeros((h, w), np.int8)
+    data[np.asarray(draw(st.lists(st.booleans(), min_size=h * w, max_size=h * w))).reshape(h, w)] = 1
+    for _ in range(draw(st.integers(0, 12))):
+        r, c = draw(st.integers(0, h - 1)), draw(st.integers(0, w - 1))
+        data[r : r + draw(st.integers(1, 4)), c : c + draw(st.integers(1, 4))] = -1
+    return data
+
+
+@given(data=st.one_of(sparse_unknown_grids(), occupancy_grids(max_side=20).map(lambda g: np.asarray(g.data))),
+       max_cells=st.integers(0, 20))
+def test_unknown_pockets_match_a_flood_fill(data, max_cells):
+    np.testing.assert_array_equal(unknown_pockets(data, max_cells), reference_pockets(data, max_cells))
+
+
+def test_pockets_of_a_room_seen_through_a_door():
+    """Salt holes in a mapped room are pockets; the unseen room behind a closed door, the
+    space past the map's edge and holes in a wall's thickness are not."""
+    data = np.zeros((30, 40), np.int8)
+    data[:, 39] = -1  # unexplored beyond the map's east edge
+    data[15, :38] = 1  # a wall
+    data[14:17, 9:12] = 1  # (the wall's thickness)
+    data[15, 10] = -1  # an unseen cell inside the wall: touches no free cell
+    data[20:28, 20:30] = -1  # an unseen room, 80 cells
+    data[[3, 5, 5, 8], [4, 12, 13, 30]] = -1  # salt holes
+    pockets = unknown_pockets(data, 20)
+    assert np.argwhere(pockets).tolist() == [[3, 4], [5, 12], [5, 13], [8, 30]]
+    filled = np.where(pockets, np.int8(0), data)
+    edges = detect_frontiers(OccupancyGrid(data=filled, resolution=0.05), min_size=1)
+    assert {tuple(c) for e in edges for c in e.cells} == set(
+        map(tuple, np.argwhere(reference_frontier(data) & ~ndi.binary_dilation(pockets, np.ones((3, 3), bool))))
+    )
+    assert unknown_pockets(data, 80)[20:28, 20:30].all()  # a larger limit takes the room too
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "3"])
+def test_unknown_pockets_refuses_a_bad_limit(bad):
+    with pytest.raises(ValueError, match="max_cells must be an int >= 0"):
+        unknown_pockets(np.zeros((3, 3), np.int8), bad)
 
 
 # --------------------------------------------------------------------------- real maps

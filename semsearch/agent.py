@@ -38,8 +38,10 @@ Decided here where the paper is silent:
   does not give up (a robot that starts in a pocket sees the way out only after turning).
 - **Exhausted frontiers.** A frontier the robot stands at that does not go away when seen
   from there (an opening the sensor cannot see through) is marked exhausted and dropped,
-  the cells of it in the sensor's line of sight (those behind the wall the robot stands
-  at are set aside as out of reach, for a retry);
+  the cells of it in the sensor's line of sight; those behind the wall the robot stands at
+  are set aside as hidden, looked at from where they are seen once no other frontier is
+  left, and exhausted when no cell the robot reaches sees them (or ``unreachable_retry``
+  of plans toward such a cell have not got it there);
   so is one that the range scans swept from within ``exhausted_radius`` and that is still
   there at the next replan (the robot drove past it and could not resolve it). Frontier
   cells that touch unknown space only through unknown cells against an obstacle (the
@@ -164,6 +166,7 @@ _STOP_TOLERANCE = 0.05
 
 #: Goal-forming attempts per planning cycle (each one sets an unreachable goal aside).
 _MAX_GOAL_ATTEMPTS = 25
+_VIEW_REASON = "every frontier left is unreachable for now; to where one is seen from"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -516,7 +519,8 @@ def _seeing_cell(
 #: What a background replan decides, taken whole by :meth:`SearchAgent._adopt`.
 _PLAN_FIELDS = (
     "_goal", "_solution", "_mdp", "_coarse", "_path_xy", "_approach", "_plan_time", "_plan_grid",
-    "_plan_regime", "_planned", "_heading_to", "_face", "_facing", "_grown_look",
+    "_plan_regime", "_planned", "_heading_to", "_face", "_facing", "_grown_look", "_hidden",
+    "_viewing_since",
 )
 
 
@@ -700,6 +704,14 @@ class SearchAgent:
         self._blocked: tuple[NDArray[np.bool_], float, int] | None = None
         # Frontier cells that came back from a retry: set aside again, they are exhausted.
         self._retried: NDArray[np.bool_] | None = None
+        # Frontier cells the robot stood at without a line of sight to them (behind the wall
+        # it stood at): looked at from where they are seen once no other frontier is left
+        # (_view_blocked), exhausted when no reachable cell sees them. Only replans change
+        # it, and always by assigning a new array (_adopt takes it whole).
+        self._hidden: NDArray[np.bool_] | None = None
+        # When the view plans toward hidden cells started without a view since (None: no
+        # such plan): after unreachable_retry of them, the hidden cells are exhausted.
+        self._viewing_since: float | None = None
         #: Objects whose goal had no reachable reward, tried again after ``unreachable_retry``.
         self.unreachable_objects: set[int] = set()
         self._unreachable_at: dict[int, float] = {}
@@ -1407,6 +1419,8 @@ class SearchAgent:
             ex = None
         if self._blocked is not None and self._blocked[0].shape == grid.shape:
             ex = self._blocked[0] if ex is None else ex | self._blocked[0]
+        if self._hidden is not None and self._hidden.shape == grid.shape:
+            ex = self._hidden if ex is None else ex | self._hidden
         if not edges:
             return []
         # Drop the cells set aside and those that lead nowhere (inside a wall), per edge.
@@ -1548,13 +1562,21 @@ class SearchAgent:
                 # too few detections yet): go and look (the check above declares it).
                 goal = self._look_again(goal, obj, grid, pose_cov)
                 self._goal = goal
-            if goal.status is MissionStatus.FAILED and self._blocked is not None:
-                # Frontiers are left that no plan reaches now. What lies beyond them may
-                # still be seen from a cell the robot reaches (an alcove behind fixtures, a
-                # gap narrower than the robot): go there first. Otherwise look around until
-                # they are tried again (_retry_blocked), rather than give up.
-                if self._view_blocked(obs, grid, pose, pose_cov, coarse, free, factor, t0):
+            hidden = self._live_hidden(grid) if goal.status is MissionStatus.FAILED else None
+            if goal.status is MissionStatus.FAILED and (self._blocked is not None or hidden is not None):
+                # Frontiers are left that no plan reaches now, or that the robot stood at
+                # without seeing them. What lies beyond them may still be seen from a cell
+                # the robot reaches (an alcove behind fixtures, a gap narrower than the
+                # robot, a room's door): go there first. Otherwise look around until the
+                # set-aside ones are tried again (_retry_blocked), rather than give up; the
+                # hidden ones no reachable cell sees are exhausted.
+                if self._view_blocked(obs, grid, pose, pose_cov, coarse, free, factor, t0, hidden):
                     return
+                if hidden is not None:
+                    self._mark_exhausted(grid, hidden)
+                    self._hidden = None
+                    if self._blocked is None:
+                        continue
                 self._set_plan(
                     None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
                     "every frontier left is unreachable for now; looking around",
@@ -1713,9 +1735,9 @@ class SearchAgent:
             return True
         # Exhausted are the cells the sensor could resolve from here and did not: those in
         # its line of sight. The others (behind the wall the robot stands at, which the
-        # reward's Gaussian reaches through) are set aside as out of reach, for a retry
-        # (traced: a toilet room's frontier, exhausted from the far side of its wall, ended
-        # an R2V search FAILED with the toilet 2 m of driving away).
+        # reward's Gaussian reaches through) are set aside as hidden, to be looked at from
+        # where they are seen (traced: a toilet room's frontier, exhausted from the far
+        # side of its wall, ended an R2V search FAILED with the toilet 2 m of driving away).
         rc = np.argwhere(near)
         seen = _seen_cells(grid, rc, pose, self.config.visibility_range[1])
         hidden = np.zeros(grid.shape, dtype=bool)
@@ -1723,8 +1745,25 @@ class SearchAgent:
         if seen.any():
             self._mark_exhausted(grid, near & ~hidden)
         if hidden.any():
-            self._block(grid, hidden, obs.time)
+            old = self._hidden
+            self._hidden = hidden if old is None or old.shape != grid.shape else old | hidden
         return False
+
+    def _live_hidden(self, grid: OccupancyGrid) -> NDArray[np.bool_] | None:
+        """The hidden frontier cells (see ``_hidden``) that are frontier cells of the explored
+        map still and not exhausted, or None when there are none."""
+        hid = self._hidden
+        if hid is None or hid.shape != grid.shape:
+            return None
+        rc = np.argwhere(hid & ~self._exhausted_mask(grid))
+        if rc.size == 0:
+            return None
+        rc = rc[frontier_cells_at(self._explored(grid).data, rc)]
+        if rc.size == 0:
+            return None
+        out = np.zeros(grid.shape, dtype=bool)
+        out[rc[:, 0], rc[:, 1]] = True
+        return out
 
     def _unfaced(
         self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64]
@@ -1794,19 +1833,34 @@ class SearchAgent:
     def _view_blocked(
         self, obs: Observation, grid: OccupancyGrid, pose: NDArray[np.float64], pose_cov: NDArray[np.float64],
         coarse: OccupancyGrid, free: NDArray[np.bool_], factor: int, t0: float,
+        hidden: NDArray[np.bool_] | None = None,
     ) -> bool:
-        """Plan to where the frontier cells set aside as unreachable are seen from, or, standing
-        there, exhaust those seen and turn to them; False when no such cell is reachable.
+        """Plan to where the frontier cells set aside as unreachable (and the ``hidden`` ones,
+        :meth:`_live_hidden`) are seen from, or, standing there, exhaust those seen and turn
+        to them; False when no such cell is reachable.
 
         Each connected piece of the set-aside cells is looked at from its visibility region
         (:func:`visibility_region` of its cell nearest its mean, over ``visibility_range``).
         Standing in one, the set-aside cells in range and in line of sight, and that piece's
         middle cell, are exhausted: every view exhausts cells, so the views end and FAILED
-        may come, once nothing the robot reaches sees a frontier."""
+        may come, once nothing the robot reaches sees a frontier. A view the robot does not
+        get to within ``unreachable_retry`` of plans toward it (the planning grid reaches a
+        cell the robot's disk does not) ends the hidden cells' views: they are exhausted.
+        The set-aside ones have their own retry (:meth:`_retry_blocked`)."""
+        since = self._viewing_since
+        if hidden is not None and since is not None and obs.time - since >= self.config.unreachable_retry:
+            self._mark_exhausted(grid, hidden)
+            self._hidden = None
+            self._viewing_since = None
+            hidden = None
         blocked = self._blocked
-        if blocked is None or blocked[0].shape != grid.shape:
-            return False
-        mask = blocked[0] & ~self._exhausted_mask(grid)
+        if blocked is not None and blocked[0].shape != grid.shape:
+            blocked = None
+        mask = np.zeros(grid.shape, dtype=bool)
+        if blocked is not None:
+            mask |= blocked[0] & ~self._exhausted_mask(grid)
+        if hidden is not None:
+            mask |= hidden
         if not mask.any():
             return False
         labels, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
@@ -1825,7 +1879,7 @@ class SearchAgent:
         cov_xy = _grid_cov(pose_cov, grid.origin[2])
         goal = Goal(status=MissionStatus.EXPLORE, object_id=None, object_probability=0.0, target_mask=region,
                     reward=self._reward_builder(region.astype(np.float64), cov_xy, grid.resolution),
-                    reason="every frontier left is unreachable for now; to where one is seen from")
+                    reason=_VIEW_REASON)
         reward_c, term_c = self._project(goal, factor, free, grid.resolution)
         _seeing_states(term_c, reward_c, region, factor)
         mdp = GridMDP.from_grid(free, reward_c, term_c, self.params.slip, grid=coarse)
@@ -1842,7 +1896,11 @@ class SearchAgent:
                 seen[hit[:, 0], hit[:, 1]] = True
                 seen[mid[0], mid[1]] = True
             self._mark_exhausted(grid, seen)
-            self._blocked = (blocked[0] & ~seen, blocked[1], blocked[2])
+            self._viewing_since = None
+            if blocked is not None:
+                self._blocked = (blocked[0] & ~seen, blocked[1], blocked[2])
+            if self._hidden is not None and self._hidden.shape == grid.shape:
+                self._hidden = self._hidden & ~seen
             self._set_plan(None, None, coarse, np.zeros((0, 2)), obs, grid, t0, 0.0,
                            "where a frontier no plan reaches is seen from; turning to it",
                            face=grid.cell_to_world(here[0][1][None])[0])
@@ -1856,7 +1914,9 @@ class SearchAgent:
         self._heading_to = None
         self._status = MissionStatus.EXPLORE
         self._mdp = mdp
+        since = self._viewing_since if hidden is not None else None
         self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
+        self._viewing_since = float(obs.time) if since is None and hidden is not None else since
         return True
 
     def _solve(self, mdp: GridMDP, s0: int, prev: Solution | None) -> tuple[Solution, float]:
@@ -1914,6 +1974,8 @@ class SearchAgent:
     ) -> None:
         self._planned = True
         self._face = face
+        if reason != _VIEW_REASON:
+            self._viewing_since = None  # the time of view plans is counted while they last
         if sol is not None:
             self._solution = sol
         if goal is not None:

@@ -126,8 +126,8 @@ def test_a_frontier_behind_the_wall_the_robot_stands_at_is_set_aside_not_exhaust
     """The robot stands at a wall; beyond it, 0.2-0.7 m away, lies a frontier of a strip it
     cannot enter, which the frontier reward's Gaussian (position sigma 0.3 m) reaches
     through the wall, so the plan goes nowhere. The frontier cells within
-    ``exhausted_radius`` are not in the sensor's line of sight: they are set aside for a
-    retry, not exhausted (traced on an R2V plan: a toilet room's frontier exhausted from the
+    ``exhausted_radius`` are not in the sensor's line of sight: they are set aside as
+    hidden, not exhausted (traced on an R2V plan: a toilet room's frontier exhausted from the
     far side of its wall; the search ended FAILED with the toilet 2 m of driving away)."""
     data = np.full((70, 100), -1, np.int8)
     data[2:40, 2:98] = 0
@@ -145,4 +145,53 @@ def test_a_frontier_behind_the_wall_the_robot_stands_at_is_set_aside_not_exhaust
         agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.diag([0.09, 0.09, 1e-4])))
     ex = agent._exhausted
     assert ex is None or not ex[frontier[:, 0], frontier[:, 1]].any()
-    assert agent._blocked is not None and agent._blocked[0][frontier[near, 0], frontier[near, 1]].all()
+    hidden = agent._hidden
+    assert hidden is not None and hidden[frontier[near, 0], frontier[near, 1]].all()
+
+
+def _wall_strip_map(east_opening: bool) -> np.ndarray:
+    """A room (0.05 m cells) whose north wall has a 0.15 m gap; beyond the wall, a strip
+    the robot cannot enter whose frontier lies 0.6 m from the robot's start at (2.5, 1.85);
+    optionally an opening in the room's east wall to unknown space (another frontier)."""
+    data = np.full((70, 100), -1, np.int8)
+    data[2:40, 2:98] = 0
+    data[1, 1:99] = data[40:42, 1:99] = 1
+    data[1:42, 1] = data[1:42, 98] = 1
+    data[42:50, 36:65] = 0  # the strip; its frontier is row 49
+    data[42:51, 35] = data[42:51, 65] = 1
+    data[40:42, 61:64] = 0  # the gap, 0.15 m: a view, not a way
+    if east_opening:
+        data[10:30, 98] = 0
+    return data
+
+
+def test_hidden_frontier_cells_are_looked_at_from_where_they_are_seen(prior):
+    """The strip's frontier, hidden behind the wall the robot stands at, is set aside; then
+    another frontier keeps the robot busy for longer than ``unreachable_retry`` on a map
+    that does not grow. Once that frontier is gone the robot plans to where the strip is
+    seen from, instead of ending FAILED (R2V plan 11 of the dev sample: a toilet room's
+    frontier set aside from behind its wall was exhausted at its retry because the map had
+    not grown, and the search ended FAILED with the toilet 4.5 m of driving away). A view
+    the robot does not get to ends after ``unreachable_retry`` of view plans."""
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    pose, cov = np.array([2.5, 1.85, np.pi / 2]), np.diag([0.09, 0.09, 1e-4])
+    alone = OccupancyGrid(data=_wall_strip_map(False), resolution=0.05)
+    busy = OccupancyGrid(data=_wall_strip_map(True), resolution=0.05)
+    retry, period = agent.config.unreachable_retry, agent.config.replan_period
+    t_busy, t_back = 2.0, 2.0 + retry + 10.0
+    reasons, statuses = [], []
+    for k in range(int((t_back + period + retry) / 0.1) + 50):
+        t = 0.1 * k
+        grid = busy if t_busy <= t < t_back else alone
+        cmd = agent.step(Observation(time=t, grid=grid, pose_mean=pose, pose_cov=cov))
+        if k == int(t_busy / 0.1) - 1:
+            assert agent._hidden is not None  # the strip's frontier was set aside as hidden
+        if t >= t_back:
+            reasons.append(agent.cycles[-1].reason)
+            statuses.append((t, cmd.status))
+    views = [t for (t, _), r in zip(statuses, reasons) if r == "every frontier left is unreachable for now; to where one is seen from"]
+    assert views and views[0] <= t_back + period + 0.5, reasons[:3]  # at the next replan
+    # The robot (its pose held fixed here) never gets to the view: after unreachable_retry
+    # of view plans the hidden cells are exhausted, and the mission ends, not before.
+    failed = [t for t, st in statuses if st == "FAILED"]
+    assert failed and views[0] + retry <= failed[0] <= views[0] + retry + period + 0.5, failed[:1]

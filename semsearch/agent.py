@@ -1414,13 +1414,10 @@ class SearchAgent:
     ) -> Sequence[FrontierEdge]:
         view = self._pocketless(self._explored(grid))
         edges = detect_frontiers(view, rooms, min_size)
-        ex = self._exhausted
-        if ex is None or ex.shape != grid.shape:
-            ex = None
-        if self._blocked is not None and self._blocked[0].shape == grid.shape:
-            ex = self._blocked[0] if ex is None else ex | self._blocked[0]
-        if self._hidden is not None and self._hidden.shape == grid.shape:
-            ex = self._hidden if ex is None else ex | self._hidden
+        ex = None  # the cells exhausted, set aside as out of reach, or hidden
+        for aside in (self._exhausted, None if self._blocked is None else self._blocked[0], self._hidden):
+            if aside is not None and aside.shape == grid.shape:
+                ex = aside if ex is None else ex | aside
         if not edges:
             return []
         # Drop the cells set aside and those that lead nowhere (inside a wall), per edge.
@@ -1914,9 +1911,11 @@ class SearchAgent:
         self._heading_to = None
         self._status = MissionStatus.EXPLORE
         self._mdp = mdp
-        since = self._viewing_since if hidden is not None else None
         self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
-        self._viewing_since = float(obs.time) if since is None and hidden is not None else since
+        if hidden is None:
+            self._viewing_since = None  # only views of hidden cells are timed
+        elif self._viewing_since is None:
+            self._viewing_since = float(obs.time)
         return True
 
     def _solve(self, mdp: GridMDP, s0: int, prev: Solution | None) -> tuple[Solution, float]:

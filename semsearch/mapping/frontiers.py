@@ -336,13 +336,17 @@ def unknown_pockets(data: NDArray[np.int8], max_cells: int) -> NDArray[np.bool_]
     >>> unknown_pockets(data, 4).astype(int)[2].tolist()  # (2, 2) is a pocket; the band is not
     [0, 0, 1, 0, 0, 0, 0]
     """
+    if not isinstance(data, np.ndarray) or data.ndim != 2:
+        raise TypeError(f"data must be a 2-D ndarray of occupancy cells, got {_short(data)}")
     if isinstance(max_cells, bool) or not isinstance(max_cells, (int, np.integer)) or max_cells < 0:
         raise ValueError(f"max_cells must be an int >= 0 [cells], got {max_cells!r}")
     out = np.zeros(data.shape, dtype=bool)
+    if max_cells == 0:
+        return out
     free = data == FREE
     box = support_box(free, int(max_cells) + 1)
     unknown = data[box] == UNKNOWN
-    if max_cells == 0 or not unknown.any():
+    if not unknown.any():
         return out
     labels, n = ndi.label(unknown, structure=_EIGHT)
     area = np.bincount(labels.ravel(), minlength=n + 1)

@@ -279,6 +279,12 @@ def test_unknown_pockets_refuses_a_bad_limit(bad):
         unknown_pockets(np.zeros((3, 3), np.int8), bad)
 
 
+@pytest.mark.parametrize("bad", [[[0, -1]], np.zeros(3, np.int8), None])
+def test_unknown_pockets_refuses_data_that_is_no_grid(bad):
+    with pytest.raises(TypeError, match="data must be a 2-D ndarray"):
+        unknown_pockets(bad, 3)
+
+
 # --------------------------------------------------------------------------- real maps
 
 

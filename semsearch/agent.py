@@ -712,6 +712,9 @@ class SearchAgent:
         # When the view plans toward hidden cells started without a view since (None: no
         # such plan): after unreachable_retry of them, the hidden cells are exhausted.
         self._viewing_since: float | None = None
+        # The last _frontier_view: (the explored view it was made from, the result). A
+        # replan asks for it per goal attempt; grids are immutable, so identity is enough.
+        self._pocketless: tuple[OccupancyGrid, OccupancyGrid] | None = None
         #: Objects whose goal had no reachable reward, tried again after ``unreachable_retry``.
         self.unreachable_objects: set[int] = set()
         self._unreachable_at: dict[int, float] = {}
@@ -1412,7 +1415,7 @@ class SearchAgent:
     def _frontier_detector(
         self, grid: OccupancyGrid, rooms: NDArray[np.integer] | None = None, min_size: int = 15
     ) -> Sequence[FrontierEdge]:
-        view = self._pocketless(self._explored(grid))
+        view = self._frontier_view(grid)
         edges = detect_frontiers(view, rooms, min_size)
         ex = None  # the cells exhausted, set aside as out of reach, or hidden
         for aside in (self._exhausted, None if self._blocked is None else self._blocked[0], self._hidden):
@@ -1441,15 +1444,21 @@ class SearchAgent:
                 )
         return out
 
-    def _pocketless(self, view: OccupancyGrid) -> OccupancyGrid:
-        """``view`` with its unknown pockets smaller than the robot's footprint (pi
-        robot_radius^2) set free: the free cells around such a hole are no frontier
-        (:func:`~semsearch.mapping.frontiers.unknown_pockets`)."""
+    def _frontier_view(self, grid: OccupancyGrid) -> OccupancyGrid:
+        """The map whose frontier cells are explored, and on which a hidden cell is still
+        one (:meth:`_live_hidden`): :meth:`_explored` with its unknown pockets smaller than
+        the robot's footprint (pi robot_radius^2) set free, for the free cells around such a
+        hole are no frontier (:func:`~semsearch.mapping.frontiers.unknown_pockets`). One
+        labelling pass per view, however many goals a replan tries."""
+        view = self._explored(grid)
+        last = self._pocketless
+        if last is not None and last[0] is view:
+            return last[1]
         r = self.config.robot_radius / view.resolution
         pockets = unknown_pockets(view.data, int(math.pi * r * r))
-        if not pockets.any():
-            return view
-        return view.with_data(np.where(pockets, np.int8(0), view.data))
+        out = view.with_data(np.where(pockets, np.int8(0), view.data)) if pockets.any() else view
+        self._pocketless = (view, out)
+        return out
 
     def _explored_coverage(self) -> MissionCoverage | None:
         """The cells outside of which the map counts as unexplored: those the detector faced
@@ -1755,7 +1764,7 @@ class SearchAgent:
         rc = np.argwhere(hid & ~self._exhausted_mask(grid))
         if rc.size == 0:
             return None
-        rc = rc[frontier_cells_at(self._explored(grid).data, rc)]
+        rc = rc[frontier_cells_at(self._frontier_view(grid).data, rc)]
         if rc.size == 0:
             return None
         out = np.zeros(grid.shape, dtype=bool)

@@ -99,8 +99,14 @@ class _Support:
     ``clear``, its blocking cells within the see-through radius 8-connected to p's cell
     (they do not hide the object), and ``exposed``, the free cells the object is exposed
     to: the 4-connected free component, within the window, of the free cell nearest p.
-    An obstacle against a wall is one blob with the wall; the free space behind the wall
-    is another component of the window, unless a door joins them near p."""
+    The window reaches two cells beyond the see-through radius, where rays leave
+    ``clear``, and no farther: an obstacle against a wall is one blob with the wall, and
+    the free space behind the wall joins the room's round the wall's end or through a
+    door a metre away, so a wider window would let rays that cross the wall count as
+    seeing the object (a television on a stand, seen from behind the wall it stands
+    against). An object at the middle of a table that fits in the window is exposed all
+    round (the free ring round the table is one component of the window); on a larger
+    table, to the side nearest it."""
 
     r0: int
     c0: int
@@ -161,9 +167,9 @@ class _Support:
         return np.asarray(toward, dtype=np.float64)  # the segment ends inside the obstacle
 
 
-#: Half-size [m] of the window, beyond the see-through radius, in which an object's
-#: exposed free space is found (:class:`_Support`): enough to go round a table.
-_EXPOSED_MARGIN = 1.5
+#: Cells of the window, beyond the see-through radius, in which an object's exposed free
+#: space is found (:class:`_Support`): the cells a ray can leave the obstacle into.
+_EXPOSED_MARGIN_CELLS = 2
 
 
 def _object_support(
@@ -178,7 +184,7 @@ def _object_support(
     if not ((data[prc[0], prc[1]] != FREE) if block_unknown else (data[prc[0], prc[1]] == OCCUPIED)):
         return None
     res = grid.resolution
-    half = math.ceil((radius + _EXPOSED_MARGIN) / res)
+    half = math.ceil(radius / res) + _EXPOSED_MARGIN_CELLS
     h, w = grid.shape
     r0, r1 = max(int(prc[0]) - half, 0), min(int(prc[0]) + half + 1, h)
     c0, c1 = max(int(prc[1]) - half, 0), min(int(prc[1]) + half + 1, w)

@@ -501,28 +501,35 @@ def test_object_target_probabilities_times_existence():
     np.testing.assert_allclose(object_target_probabilities(fused, "cup"), [0.35, 0.1, 0.0], rtol=1e-12)
 
 
-def _wall_grid(stand: bool):
-    """6 m x 6 m, a wall along x = 2.0 .. 2.1 m from y = 0 to 6 (no door). With ``stand``, a
-    0.35 m deep stand against its east face, y in [2.5, 3.5]."""
+def _wall_grid(stand: bool, opening: tuple[int, int] | None = None):
+    """6 m x 6 m, a wall along x = 2.0 .. 2.1 m from y = 0 to 6. With ``stand``, a 0.35 m
+    deep stand against its east face, y in [2.5, 3.5]. ``opening``: rows (0.05 m each) where
+    the wall is open (a door, or the wall's end), joining the free space of its two sides."""
     data = np.zeros((120, 120), np.int8)
     data[:, 40:42] = 1
+    if opening is not None:
+        data[opening[0]:opening[1], 40:42] = 0
     if stand:
         data[50:70, 42:49] = 1  # x = 2.1 .. 2.45 m
     return OccupancyGrid(data=data, resolution=0.05)
 
 
+@pytest.mark.parametrize("opening", [None, (76, 96), (72, 120)], ids=["no door", "door 0.8 m away", "wall ends 0.6 m away"])
 @pytest.mark.parametrize(
     "stand, xy",
     [(False, [2.125, 3.0]),  # hung on the wall's east face: the object's cell is free
      (False, [2.075, 3.0]),  # its estimate inside the wall
      (True, [2.3, 3.0])],  # on a stand against the wall
 )
-def test_an_object_against_a_wall_is_not_missed_from_behind_the_wall(stand, xy):
+def test_an_object_against_a_wall_is_not_missed_from_behind_the_wall(stand, xy, opening):
     """The robot stands 1 m west of the wall, the object against its east face: the wall
     hides it, so not seeing it says nothing. (A ray that stopped SUPPORT_DEPTH short of
-    the object never reached the wall, and counted a miss.) From the east side, 1 m in
-    front of the object, the same frame is a miss."""
-    grid = _wall_grid(stand)
+    the object never reached the wall, and counted a miss; and when a door or the wall's
+    end joined the two sides within 1.5 m of the object, its exposed free space took in
+    the far side of the wall, and the robot there counted misses of a remembered
+    television on a stand, or mounted on a wall, until it gave it up.) From the east side,
+    1 m in front of the object, the same frame is a miss."""
+    grid = _wall_grid(stand, opening)
     west = np.array([1.0, 3.0, 0.0])
     east = np.array([float(xy[0]) + 1.0, 3.0, math.pi])
     for pose, missed in ((west, False), (east, True)):

@@ -384,3 +384,29 @@ def test_a_door_far_from_the_stand_does_not_expose_the_far_side():
     vis = visibility_region(g, (3.0, 2.25), 0.1, 3.0)
     south = g.cell_to_world(np.argwhere(vis))
     assert south.size and not np.any(south[:, 1] < 2.0)
+
+
+@pytest.mark.parametrize("opening", [None, (76, 96), (72, 120)], ids=["no door", "door 0.8 m away", "wall ends 0.6 m away"])
+@pytest.mark.parametrize("stand", [False, True], ids=["on the wall", "on a stand against it"])
+def test_an_object_against_a_wall_is_not_visible_through_the_wall(stand, opening):
+    """A wall at x = 2.0 .. 2.1 m, the object against its east face at y = 3 m (in the wall
+    cell's neighbour, or on a 0.35 m stand). Behind the wall, west of it and level with the
+    object, no cell sees it, even when the wall's end or a door joins the free space of the
+    two sides within 1.5 m of it (the far side of the wall was then taken for free space
+    the object faces); in front of it, every cell in range within 27 degrees of the
+    wall's normal does."""
+    data = np.zeros((120, 120), np.int8)
+    data[:, 40:42] = 1
+    if opening is not None:
+        data[opening[0]:opening[1], 40:42] = 0
+    xy = [2.075, 3.0]
+    if stand:
+        data[50:70, 42:49] = 1  # x = 2.1 .. 2.45 m, y = 2.5 .. 3.5 m
+        xy = [2.3, 3.0]
+    grid = OccupancyGrid(data=data, resolution=0.05)
+    region = visibility_region(grid, xy, 0.0, 2.0, see_through_radius=0.35)
+    assert not region[40:72, :40].any()  # behind the wall, y in [2.0, 3.6]
+    rr, cc = np.mgrid[0:120, 0:120]
+    x, y = grid.cell_to_world(np.column_stack((rr.ravel(), cc.ravel()))).T.reshape(2, 120, 120)
+    front = annulus(grid, xy, 0.0, 2.0) & (x > 2.5) & (np.abs(y - 3.0) <= 0.5 * (x - xy[0]))  # within 27 degrees
+    assert front.sum() > 500 and region[front].all()

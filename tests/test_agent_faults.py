@@ -162,3 +162,23 @@ def test_a_pose_jump_after_a_loop_closure_keeps_the_mission_going(prior):
     _agent, cmds, res = loop(prior, (0.4, 2.5, np.pi), jump, frames=4000, budget=400.0)
     assert all(c.status != "FAILED" for c in cmds)
     assert res.success, res.reason
+
+
+def test_the_simulators_slam_faults_keep_the_mission_going(prior):
+    """The same faults as the simulator's options (``SlamConfig.jump_times``,
+    ``reset_times``), with a detector that misses and sees phantoms, through
+    ``run_episode``: a 0.5 m pose jump at 3 s and a map restart at 6 s. No crash, never
+    FAILED, and the television is found."""
+    from semsearch.eval import run_episode
+    from semsearch.sim import DetectorConfig, SlamConfig
+
+    statuses = []
+    res = run_episode(
+        two_room_world(), (0.4, 2.5, np.pi), "Television", seed=0, time_budget=400.0, classes=CLASSES,
+        prior=prior, slam=SlamConfig(jump_times=(3.0,), reset_times=(6.0,)),
+        detector=DetectorConfig(false_positive_rate=0.05, miss_probability=0.2),
+        on_step=lambda obs, cmd, agent, info: statuses.append(cmd.status),
+    )
+    assert "FAILED" not in statuses
+    assert res.success, res.reason
+    assert len(statuses) > 60  # past both faults

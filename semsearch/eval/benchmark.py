@@ -552,7 +552,7 @@ def _prior(combine: str) -> Any:
 def run_spec(
     spec: EpisodeSpec, record_trace: bool = True, combine: str | None = None,
     detector_alpha: float | None = None, *, on_step: Callable[..., None] | None = None,
-    detector: DetectorConfig | None = None,
+    detector: DetectorConfig | None = None, slam: Any = None,
 ) -> dict[str, Any]:
     """Run one episode of a sweep and return its row (JSON-friendly).
 
@@ -561,7 +561,9 @@ def run_spec(
     detector's ``true_class_alpha`` (the agent gets the matching model); None: the default.
     ``on_step``: passed on to :func:`~semsearch.eval.episodes.run_episode` (e.g. a GIF
     recorder; it cannot change the episode). ``detector``: the simulated detector's whole
-    configuration (misses, false positives), instead of ``detector_alpha``.
+    configuration (misses, false positives), instead of ``detector_alpha``. ``slam``: the
+    simulated SLAM's :class:`~semsearch.sim.SlamConfig` (its faults: pose jumps, map
+    restarts); None: the default.
     """
     world = load_world(spec.source, (spec.target,))
     start = start_pose(world, spec.source, spec.start_index, spec.target, rule=spec.start_rule)
@@ -571,7 +573,7 @@ def run_spec(
         record_trace=record_trace,
         detector=detector if detector is not None else (
             None if detector_alpha is None else DetectorConfig(true_class_alpha=detector_alpha)),
-        on_step=on_step,
+        on_step=on_step, slam=slam,
     )
     row: dict[str, Any] = {"key": spec.key, **asdict(spec), "start": start.tolist(), **res.to_dict()}
     if not record_trace:

@@ -16,7 +16,7 @@ from semsearch._validation import check_positive
 from semsearch.agent import AgentConfig, FrontierBaseline, SearchAgent
 from semsearch.mapping import DirichletDetectorModel, FusedMap
 from semsearch.params import SearchParams
-from semsearch.sim import DetectorConfig, Simulator, World
+from semsearch.sim import DetectorConfig, Simulator, SlamConfig, World
 from semsearch.types import Command, Observation
 
 __all__ = ["METHODS", "EpisodeResult", "make_agent", "run_episode"]
@@ -114,6 +114,7 @@ def run_episode(
     params: SearchParams | None = None,
     config: AgentConfig | None = None,
     detector: DetectorConfig | None = None,
+    slam: SlamConfig | None = None,
     on_step: Callable[[Observation, Command, SearchAgent, dict[str, Any]], None] | None = None,
     record_trace: bool = False,
     fused_map: FusedMap | None = None,
@@ -151,6 +152,9 @@ def run_episode(
         given for a detector that never detects), and its field of view and range: a
         detector calibrated as the paper assumes. A lower
         ``true_class_alpha`` is a weaker detector (the authors' is 1.1).
+    slam : SlamConfig, optional
+        The simulated SLAM (default ``SlamConfig()``), with its faults: pose jumps and map
+        restarts (``jump_times``, ``reset_times``).
     on_step : callable, optional
         Called after every step as ``on_step(observation, command, agent, info)``
         (progress bars, recordings).
@@ -219,7 +223,7 @@ def run_episode(
         )
     sim = Simulator(
         world, start, rng=seed, target=target, classes=names, time_budget=time_budget, detector=detector,
-        known_map=None if fused_map is None else fused_map.grid,
+        slam=slam, known_map=None if fused_map is None else fused_map.grid,
     )
     tracer = None
     if record_trace:

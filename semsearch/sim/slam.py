@@ -99,6 +99,17 @@ class SlamConfig:
     occupied_threshold, free_threshold : float
         Log-odds above which a cell is occupied (default 0.6, one return) and below
         which it is free (default -0.6, two crossing beams).
+    jump_times : tuple of float
+        Faults (issue #16): simulated times [s] at which the pose estimate jumps by
+        ``jump_size`` in a uniformly drawn direction, as at a loop closure that corrects
+        drift the belief did not report (the error steps, the reported covariance does
+        not; scans after it are mapped at the jumped pose). Default none.
+    jump_size : float
+        [m] >= 0, the length of each jump (default 0.5).
+    reset_times : tuple of float
+        Faults: simulated times [s] at which the SLAM restarts its map: every cell unknown
+        again (a saved map it started from too), then the scans map it anew; the pose
+        belief goes on. Default none.
 
     Examples
     --------
@@ -121,8 +132,15 @@ class SlamConfig:
     l_max: float = 3.5
     occupied_threshold: float = 0.6
     free_threshold: float = -0.6
+    jump_times: tuple[float, ...] = ()
+    jump_size: float = 0.5
+    reset_times: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        for name in ("jump_times", "reset_times"):
+            object.__setattr__(self, name, _as_times(name, getattr(self, name)))
+        if check_finite_scalar("jump_size", self.jump_size) < 0.0:
+            raise ValueError(f"jump_size must be >= 0 [m], got {self.jump_size!r}")
         for name in ("var_along", "var_across", "var_yaw_per_rad", "var_yaw_per_m", "var_time"):
             if check_finite_scalar(name, getattr(self, name)) < 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -139,6 +157,24 @@ class SlamConfig:
                 f"l_min={self.l_min!r}, l_max={self.l_max!r}, free_threshold={self.free_threshold!r}, "
                 f"occupied_threshold={self.occupied_threshold!r}"
             )
+
+
+_MAX_FAULT_TIMES = 10_000
+
+
+def _as_times(name: str, value: Any) -> tuple[float, ...]:
+    """A sorted tuple of finite times >= 0 [s] (at most :data:`_MAX_FAULT_TIMES`)."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise TypeError(f"{name} must be a sequence of times [s], got {_short(value)}")
+    if len(value) > _MAX_FAULT_TIMES:
+        raise ValueError(f"{name} holds {len(value)} times, more than {_MAX_FAULT_TIMES}")
+    out = []
+    for k, v in enumerate(value):
+        t = check_finite_scalar(f"{name}[{k}]", v)
+        if t < 0.0:
+            raise ValueError(f"{name}[{k}] must be >= 0 [s], got {v!r}")
+        out.append(t)
+    return tuple(sorted(out))
 
 
 def _as_cov(name: str, value: Any, pd: bool = False) -> NDArray[np.float64]:
@@ -178,6 +214,8 @@ class PoseDrift:
         self.rng = rng
         self.true_pose = as_float_array("true_pose", true_pose, (3,)).copy()
         self.time_since_correction = 0.0
+        self.time = 0.0
+        self._jumps = list(config.jump_times)  # pending, in time order
         if config.perfect:
             self.cov = PERFECT_COV.copy()
             self.error = np.zeros(3)
@@ -198,6 +236,11 @@ class PoseDrift:
         dt = check_positive("dt", dt, "s")
         old = self.true_pose
         self.true_pose = new
+        self.time += dt
+        while self._jumps and self._jumps[0] <= self.time + 1e-9:
+            self._jumps.pop(0)
+            phi = float(self.rng.uniform(0.0, 2.0 * math.pi))
+            self.error = self.error + self.config.jump_size * np.array([math.cos(phi), math.sin(phi), 0.0])
         if self.config.perfect:
             return
         cfg = self.config
@@ -277,6 +320,13 @@ class LogOddsMapper:
             self.logodds[saved == OCCUPIED] = config.l_max
             self.logodds[saved == FREE] = config.l_min
 
+    def reset(self) -> None:
+        """Forget the map: every cell unknown (a SLAM restart)."""
+        self.logodds[:] = 0.0
+        self._mark[:] = 0
+        self._tri = None
+        self._dirty.clear()
+
     def integrate(self, pose: ArrayLike, angles: ArrayLike, ranges: ArrayLike, max_range: float) -> None:
         """Add a scan taken at ``pose`` (the *estimated* pose): beam ``angles`` in the
         sensor frame [rad], ``ranges`` [m] with NaN for no return."""
@@ -354,6 +404,7 @@ class SlamStandIn:
         self.config = SlamConfig() if config is None else config
         self.pose = PoseDrift(self.config, true_pose, rng=rng)
         self.mapper = LogOddsMapper(geometry, self.config, known_map)
+        self._resets = list(self.config.reset_times)  # pending, in time order
 
     @property
     def pose_mean(self) -> NDArray[np.float64]:
@@ -372,6 +423,12 @@ class SlamStandIn:
         and integrate the scan at the estimated pose."""
         if dt is not None:
             self.pose.step(true_pose, dt)
+        reset = False
+        while self._resets and self._resets[0] <= self.pose.time + 1e-9:
+            self._resets.pop(0)
+            reset = True
+        if reset:
+            self.mapper.reset()
         self.mapper.integrate(self.pose.mean, angles, ranges, max_range)
 
     def grid(self) -> OccupancyGrid:

@@ -147,3 +147,51 @@ def test_spinning_robot_maps_the_room_around_it(perfect):
     assert np.mean(mapped[hit_cells] == 1) > 0.8
     beyond = dist > cfg.max_range + 2 * occ.resolution
     assert beyond.sum() > 50 and np.all(mapped[beyond] == -1)  # nothing mapped out of reach
+
+
+# --------------------------------------------------------------------------- faults (issue #16)
+
+
+def test_a_pose_jump_moves_the_estimate_by_jump_size_at_its_time():
+    """Without drift (zero variances, no corrections) the estimate is the truth until the
+    jump's time, then off by exactly ``jump_size``, its reported covariance unchanged."""
+    cfg = SlamConfig(var_along=0.0, var_across=0.0, var_yaw_per_rad=0.0, var_yaw_per_m=0.0, var_time=0.0,
+                     initial_cov=(0.0, 0.0, 0.0), correction_period=math.inf, jump_times=(1.0, 2.0), jump_size=0.5)
+    d = PoseDrift(cfg, [0.0, 0.0, 0.0], rng=np.random.default_rng(4))
+    offsets = []
+    for k, pose in enumerate(_trajectory(np.random.default_rng(5), 30, 0.1)):
+        d.step(pose, 0.1)
+        offsets.append(float(np.hypot(*(d.mean[:2] - pose[:2]))))
+        np.testing.assert_array_equal(d.cov, np.zeros((3, 3)))
+    assert offsets[:9] == [0.0] * 9  # up to t = 0.9 s
+    assert offsets[9] == pytest.approx(0.5)  # t = 1.0 s
+    assert 0.0 <= offsets[19] <= 1.0 and offsets[19] != pytest.approx(0.5)  # a second jump, another direction
+    assert len(set(np.round(offsets[10:19], 12))) == 1  # no drift between the jumps
+
+
+def test_a_map_reset_forgets_the_map_and_maps_anew():
+    world = two_room_world()
+    occ = world.occupancy
+    start = np.array([1.8, 1.8, 0.0])
+    slam = SlamStandIn(occ, start, SlamConfig(perfect=True, reset_times=(10.0,)), rng=np.random.default_rng(2))
+    cfg = RangeSensorConfig(n_beams=360, max_range=4.0)
+    rng = np.random.default_rng(3)
+    pose = start.copy()
+    known = []
+    for k in range(120):  # turning at 0.4 rad/s; the reset at t = 10 s
+        pose = unicycle_step(pose, 0.0, 0.4, 0.1)
+        angles, ranges = scan(occ, pose, cfg, rng=rng)
+        slam.update(pose, 0.1, angles, ranges, cfg.max_range)
+        known.append(int(np.sum(slam.grid().data != -1)))
+    assert known[98] > known[0]  # t = 9.9 s: mapped a turn and more
+    assert known[99] < 0.5 * known[98]  # t = 10 s: one scan's worth of map
+    assert known[-1] > known[99]
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("jump_times", (1.0, -2.0)), ("jump_times", (float("nan"),)), ("jump_times", 5.0), ("jump_times", "1"),
+    ("reset_times", (float("inf"),)), ("jump_size", -0.1), ("jump_size", float("nan")),
+])
+def test_fault_fields_are_validated(field, value):
+    with pytest.raises((ValueError, TypeError), match=field):
+        SlamConfig(**{field: value})

@@ -159,7 +159,7 @@ def test_a_pose_jump_moves_the_estimate_by_jump_size_at_its_time():
                      initial_cov=(0.0, 0.0, 0.0), correction_period=math.inf, jump_times=(1.0, 2.0), jump_size=0.5)
     d = PoseDrift(cfg, [0.0, 0.0, 0.0], rng=np.random.default_rng(4))
     offsets = []
-    for k, pose in enumerate(_trajectory(np.random.default_rng(5), 30, 0.1)):
+    for pose in _trajectory(np.random.default_rng(5), 30, 0.1):
         d.step(pose, 0.1)
         offsets.append(float(np.hypot(*(d.mean[:2] - pose[:2]))))
         np.testing.assert_array_equal(d.cov, np.zeros((3, 3)))
@@ -178,7 +178,7 @@ def test_a_map_reset_forgets_the_map_and_maps_anew():
     rng = np.random.default_rng(3)
     pose = start.copy()
     known = []
-    for k in range(120):  # turning at 0.4 rad/s; the reset at t = 10 s
+    for _ in range(120):  # turning at 0.4 rad/s; the reset at t = 10 s
         pose = unicycle_step(pose, 0.0, 0.4, 0.1)
         angles, ranges = scan(occ, pose, cfg, rng=rng)
         slam.update(pose, 0.1, angles, ranges, cfg.max_range)

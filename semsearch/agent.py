@@ -687,6 +687,8 @@ class SearchAgent:
         # This mission's class evidence of each object that holds a saved map's belief
         # (merges carry it on to the object kept), by id (_check_done).
         self._mission_evidence: dict[int, _MissionEvidence] = {}
+        #: Per object: how many of its detections each class explains best (_count_votes).
+        self._votes: dict[int, NDArray[np.int64]] = {}
         self._goal: Goal | None = None
         self._planned = False
         self._solution: Solution | None = None
@@ -815,6 +817,7 @@ class SearchAgent:
         self._retry_blocked(obs.time, grid)
         detections = list(obs.detections)
         change = self._objects.update(detections, pose, pose_cov, obs.time)
+        self._count_votes(change, detections)
         if self._mission_evidence:
             self._gather_mission_evidence(change, detections)
         self._seen_now = {i for i in change.assignment if i >= 0}
@@ -1084,8 +1087,48 @@ class SearchAgent:
                     evidence.last_is_target and self._mission_confirms(evidence, obj.existence)
                 ):
                     continue
+                if evidence is None and not self._plurality(obj.id):
+                    continue
                 return (obj, float(probs[i]))
         return None
+
+    def _count_votes(self, change: Any, detections: list[Any]) -> None:
+        """Per object, how many of its detections the detector model explains best by each
+        class, argmax_c log p(L | c) (:meth:`_plurality`); an object merged into another
+        hands its counts on."""
+        votes = self._votes
+        for kept, removed in change.merged:
+            gone = votes.pop(removed, None)
+            if gone is not None:
+                votes[kept] = gone if kept not in votes else votes[kept] + gone
+        model = self._objects.detector_model
+        for det, oid in zip(detections, change.assignment):
+            if oid >= 0:
+                ll = np.asarray(model.log_likelihood(det.confidences), dtype=np.float64)
+                v = votes.get(int(oid))
+                if v is None:
+                    v = votes[int(oid)] = np.zeros(ll.size, dtype=np.int64)
+                v[int(np.argmax(ll))] += 1
+
+    def _plurality(self, object_id: int) -> bool:
+        """The target is the class that explains more of the object's detections best than
+        any other class does (:meth:`_check_done`).
+
+        The class posterior of one object multiplies the likelihoods of all the detections
+        associated with it; when they come from several objects (a side table, a pen and a
+        credit card seen after a pose jump, or two false detections at one place) it can
+        settle on a class that none of them ranks first: a toilet with p > 0.99 in a house
+        that has none (soak run, session 14). The votes of a real target's detections go to
+        its class more often than to any other one for any detector better than chance
+        (with 40 classes and the weakest detector the benchmarks use, 11 % of them against
+        2 % for each other class), so it is declared a few detections later at most; a
+        majority (more than half) would block a weak detector's targets for good."""
+        v = self._votes.get(int(object_id))
+        if v is None:
+            return True  # never detected (known from elsewhere): other rules decide
+        target = int(v[list(self._target_cols)].sum())
+        others = np.delete(v, list(self._target_cols))
+        return target > (int(others.max()) if others.size else 0)
 
     def _gather_mission_evidence(self, change: Any, detections: list[Any]) -> None:
         """Add this frame's detections of the objects from the saved map to their mission

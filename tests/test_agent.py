@@ -608,3 +608,66 @@ def test_off_the_start_states_cell_the_robot_first_turns_to_it():
     assert v == 0.0 and w < 0.0  # turning right, toward the state due east
     agent._approach = False
     assert agent._control(pose)[0] > 0.0
+
+
+def test_an_object_whose_detections_rank_other_classes_first_is_not_declared(prior):
+    """Detections at one place alternate between looking most like a sofa and most like a
+    bed, each with a television close behind (several objects in one gate: a side table and
+    a pen after a pose jump). The product of their likelihoods makes the track a television
+    with p > 0.99 though none of them ranks it first, so the television is not the class
+    most of them vote for and the track is not declared (soak run, session 14: a toilet
+    declared in a house that has none). The same place detected as a television first,
+    every frame, is declared (the test above)."""
+    from semsearch.types import Detection
+
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC)
+    grid = _room_with_wall()
+    xy = (2.9, 1.0)
+    tv = CLASSES.index("Television")
+    statuses = []
+    for k in range(120):
+        pose = np.array([1.0 + 0.001 * k, 1.0, 0.0])
+        conf = np.full(len(CLASSES), 0.08 / (len(CLASSES) - 2))
+        conf[CLASSES.index("Sofa" if k % 2 else "Bed")] = 0.5
+        conf[tv] = 0.42
+        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+        det = Detection(range=float(np.hypot(dx, dy)), bearing=float(np.arctan2(dy, dx) - pose[2]),
+                        meas_cov=np.diag([8e-4, 1e-4]), confidences=conf)
+        cmd = agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6,
+                                     detections=(det,)))
+        statuses.append(cmd.status)
+    assert "DONE" not in statuses
+    (obj,) = agent.fused_map.objects
+    assert obj.existence * obj.class_probs[tv] > 1.0 - agent.params.epsilon  # the old rule declared it
+
+
+def test_a_weak_detectors_target_is_declared_though_most_detections_rank_another_class(prior):
+    """A weak detector (true_class_alpha 1.5 over five classes): about a third of the
+    television's detections rank it first, the rest spread over the other four classes.
+    The television wins the plurality and is declared, at a frame where a majority rule
+    would not have declared it (and with a third of the votes, seldom ever)."""
+    from semsearch.mapping import DirichletDetectorModel
+    from semsearch.types import Detection
+
+    model = DirichletDetectorModel.symmetric(len(CLASSES), 1.5)
+    agent = SearchAgent("Television", CLASSES, prior=prior, rng=0, config=SYNC, detector_model=model)
+    grid = _room_with_wall()
+    xy = (2.9, 1.0)
+    tv = CLASSES.index("Television")
+    rng = np.random.default_rng(7)
+    ranked_first = []
+    cmd = None
+    for k in range(300):
+        pose = np.array([1.0 + 0.001 * k, 1.0, 0.0])
+        conf = model.sample(tv, rng=rng)
+        ranked_first.append(int(np.argmax(model.log_likelihood(conf))) == tv)
+        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+        det = Detection(range=float(np.hypot(dx, dy)), bearing=float(np.arctan2(dy, dx) - pose[2]),
+                        meas_cov=np.diag([8e-4, 1e-4]), confidences=conf)
+        cmd = agent.step(Observation(time=0.1 * k, grid=grid, pose_mean=pose, pose_cov=np.eye(3) * 1e-6,
+                                     detections=(det,)))
+        if cmd.status == "DONE":
+            break
+    assert cmd is not None and cmd.status == "DONE"
+    assert np.hypot(*(np.asarray(cmd.declared.mean) - xy)) < 0.1
+    assert 2 * sum(ranked_first) <= len(ranked_first)  # no majority ranked it first

@@ -17,10 +17,9 @@ Resumable: rows already in OUT.jsonl are kept.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+
+from _resumable import by_family, read_rows, run_rows
 
 from semsearch.eval.benchmark import EpisodeSpec, run_spec, suite, world_family
 from semsearch.sim import DetectorConfig
@@ -49,12 +48,9 @@ def _run(args: tuple[EpisodeSpec, float, float]) -> dict:
 
 
 def summarise(rows: list[dict]) -> str:
-    fam: dict[str, list[dict]] = {}
-    for r in rows:
-        fam.setdefault(world_family(r["source"]), []).append(r)
     lines = ["| family | episodes | reachable | success (reachable) | correct FAILED (absent) | "
              "wrong declarations | failures |", "|---|---|---|---|---|---|---|"]
-    for name, rs in sorted(fam.items()):
+    for name, rs in by_family(rows):
         reach = [r for r in rs if r.get("category") == "reachable"]
         absent = [r for r in rs if r.get("category") != "reachable"]
         ok = sum(1 for r in reach if r["success"])
@@ -79,26 +75,11 @@ def main() -> None:
     ap.add_argument("--dev-procthor", type=int, default=24)
     ap.add_argument("--workers", type=int, default=1)
     a = ap.parse_args()
-    done = {}
-    if os.path.exists(a.out):
-        with open(a.out, encoding="utf-8") as fh:
-            done = {r["key"]: r for r in map(json.loads, fh) if r}
-    todo = [s for s in specs(a.r2v, a.dev_procthor) if s.key not in done]
+    done = read_rows(a.out)
+    todo = [(s, a.fp, a.miss) for s in specs(a.r2v, a.dev_procthor) if s.key not in done]
     t0 = time.time()
-    with open(a.out, "a", encoding="utf-8") as fh:
-        def finish(row: dict) -> None:
-            done[row["key"]] = row
-            fh.write(json.dumps(row, default=str) + "\n")
-            fh.flush()
-            print(f"{len(done)} {time.time() - t0:.0f}s {row['key']} {row['failure']}", flush=True)
-
-        if a.workers <= 1:
-            for s in todo:
-                finish(_run((s, a.fp, a.miss)))
-        else:
-            with ProcessPoolExecutor(a.workers) as ex:
-                for row in ex.map(_run, [(s, a.fp, a.miss) for s in todo]):
-                    finish(row)
+    run_rows(a.out, todo, _run, done, workers=a.workers, on_row=lambda row: print(
+        f"{len(done)} {time.time() - t0:.0f}s {row['key']} {row['failure']}", flush=True))
     print(summarise(list(done.values())))
 
 

@@ -24,13 +24,11 @@ Resumable: rows already in OUT.jsonl are kept.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from _resumable import by_family, read_rows, run_rows
 
 from semsearch.eval.benchmark import EpisodeSpec, run_spec, suite, world_family
 from semsearch.sim import DetectorConfig, SlamConfig
@@ -78,13 +76,9 @@ def _run(args: tuple[int, EpisodeSpec, float, float, float]) -> dict:
 
 
 def summarise(rows: list[dict]) -> str:
-    fam: dict[str, list[dict]] = {}
-    for r in rows:
-        fam.setdefault(world_family(r["source"]), []).append(r)
     lines = ["| family | episodes | crashes | success (reachable) | FAILED while reachable | "
              "wrong declarations | wall [s] |", "|---|---|---|---|---|---|---|"]
-    total = {"n": 0, "crash": 0}
-    for name, rs in sorted(fam.items()):
+    for name, rs in by_family(rows):
         crash = sum(1 for r in rs if r.get("crash"))
         reach = [r for r in rs if r.get("category") == "reachable"]
         ok = sum(1 for r in reach if r["success"])
@@ -92,9 +86,7 @@ def summarise(rows: list[dict]) -> str:
         wrong = sum(1 for r in rs if r.get("failure") == "wrong_declaration")
         wall = sum(float(r.get("wall", 0.0)) for r in rs)
         lines.append(f"| {name} | {len(rs)} | {crash} | {ok}/{len(reach)} | {false_failed} | {wrong} | {wall:.0f} |")
-        total["n"] += len(rs)
-        total["crash"] += crash
-    lines.append(f"| all | {total['n']} | {total['crash']} | | | | |")
+    lines.append(f"| all | {len(rows)} | {sum(1 for r in rows if r.get('crash'))} | | | | |")
     return "\n".join(lines)
 
 
@@ -108,29 +100,11 @@ def main() -> None:
     ap.add_argument("--jump", type=float, default=0.5)
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
-    done: dict[str, dict] = {}
-    if os.path.exists(args.out):
-        with open(args.out) as f:
-            for line in f:
-                if line.strip():
-                    r = json.loads(line)
-                    done[r["key"]] = r
+    done = read_rows(args.out)
     todo = [(k, s, args.fp, args.miss, args.jump) for k, s in enumerate(specs(args.episodes, args.budget))
             if s.key not in done]
     t0 = time.perf_counter()
-    with open(args.out, "a") as f:
-        if args.workers > 1:
-            with ProcessPoolExecutor(args.workers) as ex:
-                for row in ex.map(_run, todo, chunksize=4):
-                    f.write(json.dumps(row) + "\n")
-                    f.flush()
-                    done[row["key"]] = row
-        else:
-            for job in todo:
-                row = _run(job)
-                f.write(json.dumps(row) + "\n")
-                f.flush()
-                done[row["key"]] = row
+    run_rows(args.out, todo, _run, done, workers=args.workers)
     rows = list(done.values())
     print(summarise(rows))
     print(f"\n{len(todo)} episodes run in {time.perf_counter() - t0:.0f} s wall "

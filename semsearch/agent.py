@@ -653,6 +653,8 @@ class SearchAgent:
         probe = FusedMap(grid=OccupancyGrid(data=np.zeros((1, 1), np.int8), resolution=1.0), classes=names)
         object_target_probabilities(probe, target, prior)
         self._target_cols = _target_columns(probe, target, prior)
+        self._target_mask = np.zeros(len(names), dtype=bool)  # the target's classes, as a mask
+        self._target_mask[list(self._target_cols)] = True
 
         self._track: RoomTrack | None = None
         self._seg_grid: OccupancyGrid | None = None
@@ -817,9 +819,14 @@ class SearchAgent:
         self._retry_blocked(obs.time, grid)
         detections = list(obs.detections)
         change = self._objects.update(detections, pose, pose_cov, obs.time)
-        self._count_votes(change, detections)
+        # log p(L | c) of every detection associated with an object, once per frame: the
+        # votes of all objects and the mission evidence of remembered ones read it.
+        model = self._objects.detector_model
+        loglik = [None if oid < 0 else np.asarray(model.log_likelihood(det.confidences), dtype=np.float64)
+                  for det, oid in zip(detections, change.assignment)]
+        self._count_votes(change, loglik)
         if self._mission_evidence:
-            self._gather_mission_evidence(change, detections)
+            self._gather_mission_evidence(change, loglik)
         self._seen_now = {i for i in change.assignment if i >= 0}
         self._now = float(obs.time)
         self._update_existence(change, detections, pose, pose_cov, grid)
@@ -1092,19 +1099,18 @@ class SearchAgent:
                 return (obj, float(probs[i]))
         return None
 
-    def _count_votes(self, change: Any, detections: list[Any]) -> None:
+    def _count_votes(self, change: Any, loglik: list[NDArray[np.float64] | None]) -> None:
         """Per object, how many of its detections the detector model explains best by each
-        class, argmax_c log p(L | c) (:meth:`_plurality`); an object merged into another
-        hands its counts on."""
+        class, argmax_c log p(L | c) (``loglik``, per detection, None for one associated
+        with no object; :meth:`_plurality`); an object merged into another hands its
+        counts on."""
         votes = self._votes
         for kept, removed in change.merged:
             gone = votes.pop(removed, None)
             if gone is not None:
                 votes[kept] = gone if kept not in votes else votes[kept] + gone
-        model = self._objects.detector_model
-        for det, oid in zip(detections, change.assignment):
-            if oid >= 0:
-                ll = np.asarray(model.log_likelihood(det.confidences), dtype=np.float64)
+        for ll, oid in zip(loglik, change.assignment):
+            if ll is not None:
                 v = votes.get(int(oid))
                 if v is None:
                     v = votes[int(oid)] = np.zeros(ll.size, dtype=np.int64)
@@ -1126,13 +1132,14 @@ class SearchAgent:
         v = self._votes.get(int(object_id))
         if v is None:
             return True  # never detected (known from elsewhere): other rules decide
-        target = int(v[list(self._target_cols)].sum())
-        others = np.delete(v, list(self._target_cols))
-        return target > (int(others.max()) if others.size else 0)
+        is_target = self._target_mask
+        others = v[~is_target]
+        return int(v[is_target].sum()) > (int(others.max()) if others.size else 0)
 
-    def _gather_mission_evidence(self, change: Any, detections: list[Any]) -> None:
-        """Add this frame's detections of the objects from the saved map to their mission
-        evidence (an object merged into another hands its evidence on)."""
+    def _gather_mission_evidence(self, change: Any, loglik: list[NDArray[np.float64] | None]) -> None:
+        """Add this frame's detections of the objects from the saved map (``loglik``, as
+        :meth:`_count_votes` takes it) to their mission evidence (an object merged into
+        another hands its evidence on)."""
         ev = self._mission_evidence
         for kept, removed in change.merged:
             gone = ev.pop(removed, None)
@@ -1141,10 +1148,8 @@ class SearchAgent:
                     ev[kept].absorb(gone)
                 else:
                     ev[kept] = gone
-        model = self._objects.detector_model
-        for det, oid in zip(detections, change.assignment):
-            if oid >= 0 and oid in ev:
-                ll = np.asarray(model.log_likelihood(det.confidences), dtype=np.float64)
+        for ll, oid in zip(loglik, change.assignment):
+            if ll is not None and oid in ev:
                 ev[oid].add(ll, int(np.argmax(ll)) in self._target_cols)
 
     def _mission_confirms(self, evidence: _MissionEvidence, existence: float) -> bool:
@@ -1900,8 +1905,7 @@ class SearchAgent:
         if hidden is not None and since is not None and obs.time - since >= self.config.unreachable_retry:
             self._mark_exhausted(grid, hidden)
             self._hidden = None
-            self._viewing_since = None
-            hidden = None
+            self._viewing_since = since = hidden = None
         blocked = self._blocked
         if blocked is not None and blocked[0].shape != grid.shape:
             blocked = None
@@ -1945,7 +1949,6 @@ class SearchAgent:
                 seen[hit[:, 0], hit[:, 1]] = True
                 seen[mid[0], mid[1]] = True
             self._mark_exhausted(grid, seen)
-            self._viewing_since = None
             if blocked is not None:
                 self._blocked = (blocked[0] & ~seen, blocked[1], blocked[2])
             if self._hidden is not None and self._hidden.shape == grid.shape:
@@ -1964,10 +1967,8 @@ class SearchAgent:
         self._status = MissionStatus.EXPLORE
         self._mdp = mdp
         self._set_plan(goal, sol, coarse, path, obs, grid, t0, solve_time, goal.reason)
-        if hidden is None:
-            self._viewing_since = None  # only views of hidden cells are timed
-        elif self._viewing_since is None:
-            self._viewing_since = float(obs.time)
+        if hidden is not None:  # only views of hidden cells are timed, while they last
+            self._viewing_since = float(obs.time) if since is None else since
         return True
 
     def _solve(self, mdp: GridMDP, s0: int, prev: Solution | None) -> tuple[Solution, float]:
@@ -2025,8 +2026,7 @@ class SearchAgent:
     ) -> None:
         self._planned = True
         self._face = face
-        if reason != _VIEW_REASON:
-            self._viewing_since = None  # the time of view plans is counted while they last
+        self._viewing_since = None  # a view plan of hidden cells sets it again (_view_blocked)
         if sol is not None:
             self._solution = sol
         if goal is not None:

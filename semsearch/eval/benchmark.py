@@ -81,7 +81,7 @@ import numpy as np
 from semsearch._io import atomic_write
 from semsearch._validation import _short, check_positive
 from semsearch.eval.episodes import METHODS, run_episode
-from semsearch.sim import DetectorConfig
+from semsearch.sim import DetectorConfig, SlamConfig
 
 __all__ = [
     "ALL_METHODS",
@@ -552,7 +552,7 @@ def _prior(combine: str) -> Any:
 def run_spec(
     spec: EpisodeSpec, record_trace: bool = True, combine: str | None = None,
     detector_alpha: float | None = None, *, on_step: Callable[..., None] | None = None,
-    detector: DetectorConfig | None = None, slam: Any = None,
+    detector: DetectorConfig | None = None, slam: SlamConfig | None = None,
 ) -> dict[str, Any]:
     """Run one episode of a sweep and return its row (JSON-friendly).
 

@@ -46,6 +46,7 @@ pose belief is the same drift-and-correction model, started at the true pose.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -177,6 +178,11 @@ def _as_times(name: str, value: Any) -> tuple[float, ...]:
     return tuple(sorted(out))
 
 
+def _due(times: tuple[float, ...], now: float) -> int:
+    """How many of the sorted ``times`` [s] have come by ``now`` (within 1e-9 s)."""
+    return bisect.bisect_right(times, now + 1e-9)
+
+
 def _as_cov(name: str, value: Any, pd: bool = False) -> NDArray[np.float64]:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape == (3,):
@@ -215,7 +221,7 @@ class PoseDrift:
         self.true_pose = as_float_array("true_pose", true_pose, (3,)).copy()
         self.time_since_correction = 0.0
         self.time = 0.0
-        self._jumps = list(config.jump_times)  # pending, in time order
+        self._jumps_done = 0  # of config.jump_times
         if config.perfect:
             self.cov = PERFECT_COV.copy()
             self.error = np.zeros(3)
@@ -237,10 +243,11 @@ class PoseDrift:
         old = self.true_pose
         self.true_pose = new
         self.time += dt
-        while self._jumps and self._jumps[0] <= self.time + 1e-9:
-            self._jumps.pop(0)
+        due = _due(self.config.jump_times, self.time)
+        for _ in range(due - self._jumps_done):
             phi = float(self.rng.uniform(0.0, 2.0 * math.pi))
             self.error = self.error + self.config.jump_size * np.array([math.cos(phi), math.sin(phi), 0.0])
+        self._jumps_done = due
         if self.config.perfect:
             return
         cfg = self.config
@@ -404,7 +411,7 @@ class SlamStandIn:
         self.config = SlamConfig() if config is None else config
         self.pose = PoseDrift(self.config, true_pose, rng=rng)
         self.mapper = LogOddsMapper(geometry, self.config, known_map)
-        self._resets = list(self.config.reset_times)  # pending, in time order
+        self._resets_done = 0  # of config.reset_times
 
     @property
     def pose_mean(self) -> NDArray[np.float64]:
@@ -423,11 +430,9 @@ class SlamStandIn:
         and integrate the scan at the estimated pose."""
         if dt is not None:
             self.pose.step(true_pose, dt)
-        reset = False
-        while self._resets and self._resets[0] <= self.pose.time + 1e-9:
-            self._resets.pop(0)
-            reset = True
-        if reset:
+        due = _due(self.config.reset_times, self.pose.time)
+        if due > self._resets_done:  # one restart however many fell in this step
+            self._resets_done = due
             self.mapper.reset()
         self.mapper.integrate(self.pose.mean, angles, ranges, max_range)
 

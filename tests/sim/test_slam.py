@@ -154,19 +154,24 @@ def test_spinning_robot_maps_the_room_around_it(perfect):
 
 def test_a_pose_jump_moves_the_estimate_by_jump_size_at_its_time():
     """Without drift (zero variances, no corrections) the estimate is the truth until the
-    jump's time, then off by exactly ``jump_size``, its reported covariance unchanged."""
+    first jump's time; at each jump time, and only then, the error steps by exactly
+    ``jump_size`` with no yaw change, in a new direction each time; the reported covariance
+    never changes."""
     cfg = SlamConfig(var_along=0.0, var_across=0.0, var_yaw_per_rad=0.0, var_yaw_per_m=0.0, var_time=0.0,
                      initial_cov=(0.0, 0.0, 0.0), correction_period=math.inf, jump_times=(1.0, 2.0), jump_size=0.5)
     d = PoseDrift(cfg, [0.0, 0.0, 0.0], rng=np.random.default_rng(4))
-    offsets = []
+    errors = [np.zeros(3)]
     for pose in _trajectory(np.random.default_rng(5), 30, 0.1):
         d.step(pose, 0.1)
-        offsets.append(float(np.hypot(*(d.mean[:2] - pose[:2]))))
+        errors.append(d.error.copy())
         np.testing.assert_array_equal(d.cov, np.zeros((3, 3)))
-    assert offsets[:9] == [0.0] * 9  # up to t = 0.9 s
-    assert offsets[9] == pytest.approx(0.5)  # t = 1.0 s
-    assert 0.0 <= offsets[19] <= 1.0 and offsets[19] != pytest.approx(0.5)  # a second jump, another direction
-    assert len(set(np.round(offsets[10:19], 12))) == 1  # no drift between the jumps
+    steps = np.diff(np.array(errors), axis=0)  # steps[k]: the change at t = 0.1 (k + 1) s
+    jumped = [k for k in range(len(steps)) if np.any(steps[k] != 0.0)]
+    assert jumped == [9, 19]  # t = 1.0 s and 2.0 s
+    for k in jumped:
+        assert float(np.hypot(steps[k][0], steps[k][1])) == pytest.approx(0.5, abs=1e-12)
+        assert steps[k][2] == 0.0
+    assert not np.allclose(steps[9], steps[19])
 
 
 def test_a_map_reset_forgets_the_map_and_maps_anew():
